@@ -1,0 +1,41 @@
+"""brdffit: differentiable BRDF fitting in JAX.
+
+Every public name is re-exported here; the implementation lives in private
+modules. Conventions (local frame, normal ``+z``, ``wi`` toward the light,
+``wo`` toward the viewer, ``f`` in sr^-1 without the cosine) are stated in
+:mod:`brdffit._frame` and the README.
+"""
+
+from importlib.metadata import PackageNotFoundError, version
+
+from ._frame import (
+    cos_theta as cos_theta,
+    dir_to_spherical as dir_to_spherical,
+    dirs_to_half_diff as dirs_to_half_diff,
+    half_diff_to_dirs as half_diff_to_dirs,
+    spherical_to_dir as spherical_to_dir,
+    world_to_local as world_to_local,
+)
+from ._materials import Material as Material, material as material, materials as materials
+from ._models import (
+    AbstractBRDF as AbstractBRDF,
+    BlinnPhong as BlinnPhong,
+    CookTorrance as CookTorrance,
+    Lambert as Lambert,
+    Phong as Phong,
+)
+from ._samples import SampleMeta as SampleMeta, Samples as Samples
+from ._terms import (
+    beckmann_d as beckmann_d,
+    eta_from_f0 as eta_from_f0,
+    f0_from_eta as f0_from_eta,
+    fresnel_dielectric as fresnel_dielectric,
+    fresnel_schlick as fresnel_schlick,
+    phong_d as phong_d,
+    vcavity_g as vcavity_g,
+)
+
+try:
+    __version__ = version("brdffit")
+except PackageNotFoundError:  # running from a source tree without installation
+    __version__ = "0.0.0"

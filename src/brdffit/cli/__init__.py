@@ -1,0 +1,91 @@
+"""The ``brdffit`` command line: ``synth``, ``fit``, ``render``, ``compare``, ``demo``.
+
+Each subcommand lives in its own module exposing ``HELP`` (one line),
+``add_arguments(parser)`` and ``run(args) -> int``. Heavy imports happen inside
+``run`` so that ``brdffit --help`` answers at once.
+"""
+
+from __future__ import annotations
+
+import argparse
+import importlib
+import os
+import sys
+
+#: Subcommand name -> module (relative to this package), in --help order.
+COMMANDS = {
+    "synth": "._synth",
+    "fit": "._fit",
+    "render": "._render",
+    "compare": "._compare",
+    "demo": "._demo",
+}
+
+
+def _cache_dir() -> str:
+    base = os.environ.get("XDG_CACHE_HOME") or os.path.join(os.path.expanduser("~"), ".cache")
+    return os.path.join(base, "brdffit", "jax")
+
+
+def enable_compilation_cache() -> str:
+    """Turn on JAX's persistent compilation cache in the user cache directory.
+
+    ``BRDFFIT_CACHE_DIR`` overrides the location; ``BRDFFIT_CACHE_DIR=off`` disables it.
+    """
+    import jax
+
+    path = os.environ.get("BRDFFIT_CACHE_DIR") or _cache_dir()
+    if path == "off":
+        return ""
+    os.makedirs(path, exist_ok=True)
+    jax.config.update("jax_compilation_cache_dir", path)
+    jax.config.update("jax_persistent_cache_min_compile_time_secs", 0.0)
+    jax.config.update("jax_persistent_cache_min_entry_size_bytes", 0)
+    return path
+
+
+def build_parser() -> argparse.ArgumentParser:
+    parser = argparse.ArgumentParser(
+        prog="brdffit",
+        description=(
+            "Differentiable BRDF fitting: synthesise gonioreflectometer data, fit analytic "
+            "models to measured tables, and render the result."
+        ),
+        epilog="Run 'brdffit COMMAND --help' for the options of each command.",
+    )
+    from brdffit import __version__
+
+    parser.add_argument("--version", action="version", version=f"brdffit {__version__}")
+    sub = parser.add_subparsers(dest="command", metavar="COMMAND")
+    for name, modname in COMMANDS.items():
+        mod = importlib.import_module(modname, __name__)
+        p = sub.add_parser(
+            name,
+            help=mod.HELP,
+            description=(mod.__doc__ or mod.HELP).strip(),
+            formatter_class=argparse.RawDescriptionHelpFormatter,
+        )
+        mod.add_arguments(p)
+        p.set_defaults(_run=mod.run)
+    return parser
+
+
+def main(argv: list[str] | None = None) -> int:
+    parser = build_parser()
+    args = parser.parse_args(argv)
+    if args.command is None:
+        parser.print_help()
+        return 2
+    enable_compilation_cache()
+    try:
+        return int(args._run(args) or 0)
+    except KeyboardInterrupt:
+        print("brdffit: interrupted", file=sys.stderr)
+        return 130
+    except (ValueError, OSError) as err:  # bad input: a message, not a traceback
+        print(f"brdffit {args.command}: error: {err}", file=sys.stderr)
+        return 1
+
+
+if __name__ == "__main__":
+    sys.exit(main())
