@@ -24,6 +24,7 @@ from ._models import (
     Lambert as Lambert,
     Phong as Phong,
 )
+from ._ngan import ngan2005 as ngan2005
 from ._samples import SampleMeta as SampleMeta, Samples as Samples
 from ._terms import (
     beckmann_d as beckmann_d,
