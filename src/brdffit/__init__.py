@@ -14,9 +14,11 @@ from ._frame import (
     dirs_to_half_diff as dirs_to_half_diff,
     half_diff_to_dirs as half_diff_to_dirs,
     spherical_to_dir as spherical_to_dir,
+    tangent_frame as tangent_frame,
     world_to_local as world_to_local,
 )
 from ._materials import Material as Material, material as material, materials as materials
+from ._merl_table import MerlTable as MerlTable
 from ._models import (
     AbstractBRDF as AbstractBRDF,
     BlinnPhong as BlinnPhong,
@@ -34,6 +36,15 @@ from ._terms import (
     fresnel_schlick as fresnel_schlick,
     phong_d as phong_d,
     vcavity_g as vcavity_g,
+)
+from .fit import FitResult as FitResult, fit as fit, fit_many as fit_many
+from .io import (
+    FormatError as FormatError,
+    load as load,
+    read_merl as read_merl,
+    save as save,
+    spectral_to_rgb as spectral_to_rgb,
+    write_merl as write_merl,
 )
 
 try:

@@ -3,7 +3,10 @@ r"""Analytic BRDF models as ``equinox.Module`` pytrees of their parameters.
 Every model is called as ``model(wi, wo)`` with local-frame unit vectors of
 shape ``(..., 3)`` (normal ``+z``; ``wi`` toward the light, ``wo`` toward the
 viewer) and returns ``f`` in sr^-1, shape ``(..., C)``, **without** the cosine
-factor. ``f = 0`` wherever ``cos theta_i <= 0`` or ``cos theta_o <= 0``.
+factor. ``f = 0`` wherever ``cos theta_i <= 0`` or ``cos theta_o <= 0``; cosines
+below ``cos_floor(dtype)`` (machine epsilon) count as on the horizon, which keeps
+``1/(cos theta_i cos theta_o)`` and its gradient finite in float32 and float64
+(``cos(pi/2)`` evaluates to about 6e-17, not 0, in float64).
 
 Parameters ``kd``, ``ks`` and ``eta`` are scalars or per-channel arrays of shape
 ``(C,)``; ``C`` is the broadcast of their shapes (1 when all are scalar). The
@@ -24,7 +27,7 @@ from jax import Array
 from jax.typing import ArrayLike
 
 from ._frame import check_directions
-from ._safe import float_dtype, safe_pow, safe_sqrt
+from ._safe import cos_floor, float_dtype, safe_pow, safe_sqrt
 from ._terms import (
     beckmann_d,
     f0_from_eta,
@@ -91,8 +94,7 @@ class AbstractBRDF(eqx.Module):
         params = jax.tree_util.tree_map(lambda p: jnp.asarray(p, dtype), self)
         geom = _Geometry.of(wi, wo)
         f = params._eval(geom)
-        above = (geom.ci > 0) & (geom.co > 0)
-        return jnp.where(above[..., None], f, 0.0)
+        return jnp.where(geom.above[..., None], f, 0.0)
 
     @abc.abstractmethod
     def _eval(self, g: _Geometry) -> Array:
@@ -104,6 +106,7 @@ class _Geometry(NamedTuple):
 
     ci: Array  # cos theta_i = wi.z
     co: Array  # cos theta_o = wo.z
+    above: Array  # both cosines above cos_floor (the horizon mask)
     ci_safe: Array  # ci where above the horizon, else 1
     co_safe: Array
     wi_dot_wo: Array
@@ -115,7 +118,8 @@ class _Geometry(NamedTuple):
         ix, iy, iz = wi[..., 0], wi[..., 1], wi[..., 2]
         ox, oy, oz = wo[..., 0], wo[..., 1], wo[..., 2]
         wi_dot_wo = ix * ox + iy * oy + iz * oz
-        above = (iz > 0) & (oz > 0)
+        floor = cos_floor(wi.dtype)
+        above = (iz > floor) & (oz > floor)
         # |wi + wo|^2 = 2 + 2 wi.wo; zero only when wi = -wo (masked: below horizon).
         norm = safe_sqrt(2.0 + 2.0 * wi_dot_wo)
         ok = above & (norm > 0)
@@ -125,6 +129,7 @@ class _Geometry(NamedTuple):
         return _Geometry(
             ci=iz,
             co=oz,
+            above=above,
             ci_safe=jnp.where(above, iz, 1.0),
             co_safe=jnp.where(above, oz, 1.0),
             wi_dot_wo=wi_dot_wo,
@@ -195,6 +200,11 @@ class BlinnPhong(AbstractBRDF):
     Args:
         kd, ks: diffuse and specular albedo, scalar or ``(C,)``, ``>= 0``.
         shininess: exponent ``n >= 0``, scalar.
+
+    The factor ``(n+8)/(8 pi)`` is an approximate normalisation: the lobe's
+    directional albedo at normal view, ``(n+8)/4 int cos^n(theta/2) cos sin dtheta``,
+    peaks at 1.075 near ``n = 8`` (1.02 at ``n = 100``), so ``ks <= 0.93`` keeps
+    the albedo at or below 1.
     """
 
     kd: Array

@@ -136,8 +136,9 @@ def fresnel_dielectric(cos_theta: ArrayLike, eta: ArrayLike) -> Array:
 def fresnel_schlick(cos_theta: ArrayLike, f0: ArrayLike) -> Array:
     r"""Schlick's approximation ``F = F0 + (1 - F0)(1 - c)^5`` (Schlick 1994).
 
-    Cheaper than :func:`fresnel_dielectric`; its error for a dielectric peaks at
-    grazing-to-mid angles (about 0.01 absolute for ``eta = 1.5``).
+    Cheaper than :func:`fresnel_dielectric`. For a dielectric it overestimates
+    near grazing: for ``eta = 1.5`` (``F0 = 0.04``) the absolute error peaks at
+    0.036 at ``c = 0.088`` (85 degrees) and is below 0.01 for ``c > 0.68``.
     """
     c, f0 = _asfloat(cos_theta, f0)
     t = 1.0 - jnp.clip(c, 0.0, 1.0)

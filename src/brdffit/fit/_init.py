@@ -1,0 +1,168 @@
+r"""The data-driven initial guess and the multistart perturbations around it.
+
+The guess (:func:`guess`, jittable, masked so that padded samples are ignored):
+
+1. **Diffuse level.** ``kd = pi * median(f)`` per channel over the off-specular
+   samples (``theta_h > 45°``; all valid samples when fewer than 16 are there).
+2. **Highlight width.** The specular excess ``s = mean_c(f - kd/pi)`` of the
+   samples in the highlight (``s > 1%`` of its peak, ``theta_i, theta_o < 60°``
+   where ``G ~ 1`` and ``F ~ F0``) follows the Beckmann law
+   ``log(4 s cos_i cos_o cos^4 theta_h) = const - tan^2 theta_h / m^2``.
+   A straight-line fit (weighted by ``s``) of the left side against
+   ``tan^2 theta_h`` gives ``m0 = sqrt(-1/slope)``; Phong exponents start from
+   the equivalent ``n = 2/m^2 - 2`` (Blinn-Phong) or ``1/(2 m^2)`` (Phong).
+3. **Specular scale and eta.** For a small grid of widths around ``m0`` and of
+   indices ``eta`` in ``[1.02, 100]``, the *model itself* is evaluated with
+   ``kd = 0, ks = 1`` (no formula is repeated here). Per channel,
+   ``ks = exp(mean log(s / f_unit))`` over the highlight samples; the grid point
+   whose ``log(s / f_unit)`` varies least wins. Near-normal highlight samples pin
+   ``ks F0``, those at larger ``theta_d`` the rise of ``F`` and hence ``eta``.
+   For the coupled form ``ks`` is then limited to ``[0.02, 0.98]`` (a start, not
+   a fitted value, so this is not clipping of a fitted parameter).
+
+:func:`starts` turns one guess into ``multistart`` starting points: the first is
+the guess; the others scale the width (``m`` or the shininess) by factors from
+0.35 to 2.8 and ``eta - 1`` by factors from 1/3 to 3, and rescale ``ks`` so the
+peak height ``ks F0 / m^2`` stays put. All starts are solved in one batched
+solve and the lowest final cost wins.
+"""
+
+from __future__ import annotations
+
+import jax
+import jax.numpy as jnp
+import numpy as np
+
+from .._frame import half_vector
+from .._terms import f0_from_eta
+from ._parameters import ModelSpec
+
+_M_GRID = (0.7, 0.85, 1.0, 1.2, 1.45)
+_ETA_GRID = tuple(1.0 + np.geomspace(0.02, 99.0, 14))
+
+
+def _masked_median(values, mask):
+    """Per-channel median of ``values (N, C)`` over rows where ``mask``; NaN if none."""
+    x = jnp.where(mask[:, None], values, jnp.nan)
+    return jnp.nanmedian(x, axis=0)
+
+
+def _wmean(x, w):
+    return jnp.sum(w * x) / jnp.maximum(jnp.sum(w), 1e-300)
+
+
+def guess(spec: ModelSpec, wi, wo, values, valid) -> dict:
+    """Physical starting values (a dict of ``(C,)`` or scalar arrays), see the module doc."""
+    dtype = values.dtype
+    ci, co = wi[:, 2], wo[:, 2]
+    hz = half_vector(wi, wo)[:, 2]
+    valid = valid & (ci > 0) & (co > 0) & (hz > 0)
+    scale = jnp.max(jnp.where(valid[:, None], jnp.abs(values), 0.0))
+    tiny = jnp.maximum(scale * 1e-6, jnp.finfo(dtype).tiny)
+
+    # 1. diffuse level from off-specular samples
+    off = valid & (hz < np.cos(np.deg2rad(45.0)))
+    use = jnp.where(jnp.sum(off) >= 16, off, valid)
+    kd = np.pi * _masked_median(values, use)
+    kd = jnp.where(jnp.isfinite(kd), kd, 0.0)
+    kd = jnp.maximum(kd, np.pi * tiny)
+    if spec.name == "lambert":
+        return {"kd": kd}
+
+    # 2. highlight width from the Beckmann law in the highlight core
+    s_c = values - kd / np.pi
+    s = jnp.mean(s_c, axis=1)
+    smax = jnp.max(jnp.where(valid, s, -jnp.inf))
+    hl = valid & (s > 0.01 * smax) & (smax > 0)
+    core = hl & (ci > 0.5) & (co > 0.5)
+    w = jnp.where(core, s, 0.0)
+    hz_safe = jnp.where(valid, hz, 1.0)
+    t = (1.0 - hz_safe * hz_safe) / (hz_safe * hz_safe)  # tan^2 theta_h
+    y = jnp.log(jnp.where(core, 4.0 * s * ci * co, 1.0)) + 4.0 * jnp.log(hz_safe)
+    tm, ym = _wmean(t, w), _wmean(y, w)
+    slope = _wmean((t - tm) * (y - ym), w) / jnp.maximum(_wmean((t - tm) ** 2, w), 1e-300)
+    ok = (jnp.sum(core) >= 3) & (slope < 0)
+    m0 = jnp.where(ok, jnp.sqrt(-1.0 / jnp.where(ok, slope, -1.0)), 0.3)
+    m0 = jnp.clip(m0, 2e-3, 1.5)  # a starting value only
+
+    # 3. specular scale (and eta) by profiling the model's own unit lobe
+    w_hl = jnp.where(hl, s / jnp.where(smax > 0, smax, 1.0), 0.0)
+    log_s = jnp.log(jnp.maximum(s_c, tiny))
+
+    def score(width, eta):
+        unit = _unit_lobe(spec, width, eta)(wi, wo)[:, 0]
+        good = hl & (unit > 0)
+        wg = jnp.where(good, w_hl, 0.0)[:, None]
+        lr = log_s - jnp.log(jnp.where(good, unit, 1.0))[:, None]
+        mean = jnp.sum(wg * lr, 0) / jnp.maximum(jnp.sum(wg), 1e-300)
+        var = jnp.sum(wg * (lr - mean) ** 2) / jnp.maximum(jnp.sum(wg), 1e-300)
+        return jnp.where(jnp.isfinite(var), var, jnp.inf), jnp.exp(mean)
+
+    if spec.name == "cook-torrance":
+        widths = m0 * jnp.asarray(_M_GRID, dtype)
+        etas = jnp.asarray(_ETA_GRID, dtype)
+    else:
+        base = 2.0 / (m0 * m0) - 2.0 if spec.name == "blinn-phong" else 0.5 / (m0 * m0)
+        widths = jnp.maximum(base, 1.0) / jnp.asarray(_M_GRID, dtype) ** 2
+        etas = jnp.ones((1,), dtype)
+    ww, ee = jnp.meshgrid(widths, etas, indexing="ij")
+    var, ks = jax.vmap(score)(ww.reshape(-1), ee.reshape(-1))
+    best = jnp.argmin(var)
+    ks = ks[best]
+    ks = jnp.where(jnp.isfinite(ks) & (smax > 0), ks, 1e-3 * jnp.ones_like(ks))
+    ks = jnp.maximum(ks, tiny)
+    width = ww.reshape(-1)[best]
+    if spec.name != "cook-torrance":
+        return {"kd": kd, "ks": ks, "shininess": width}
+    eta = ee.reshape(-1)[best]
+    if spec.coupled:
+        return {"ks": jnp.clip(ks, 0.02, 0.98), "m": width, "eta": eta}
+    return {"kd": kd, "ks": ks, "m": width, "eta": eta}
+
+
+def _unit_lobe(spec: ModelSpec, width, eta):
+    """The model with ``kd = 0, ks = 1``: its specular lobe alone."""
+    if spec.name == "cook-torrance":
+        phys = {"kd": 0.0, "ks": 1.0, "m": width, "eta": eta}
+        return ModelSpec.make(
+            "cook-torrance",
+            spec.option_dict,
+            coupled=False,
+            eta_per_channel=False,
+            n_channels=1,
+        ).build(phys)
+    return ModelSpec.make(spec.name, {}, coupled=False, eta_per_channel=False, n_channels=1).build(
+        {"kd": 0.0, "ks": 1.0, "shininess": width}
+    )
+
+
+# Multistart factors: start k scales the lobe width by _WIDTH[k] and eta - 1 by _ETA[k].
+_WIDTH = (1.0, 0.7, 1.4, 1.0, 1.0, 0.5, 2.0, 0.85, 1.2, 0.35, 2.8, 0.7, 1.4, 0.6, 1.7, 1.0)
+_ETA = (1.0, 1.0, 1.0, 3.0, 1 / 3, 1.0, 1.0, 2.0, 0.5, 1.0, 1.0, 3.0, 1 / 3, 0.5, 2.0, 10.0)
+
+
+def starts(spec: ModelSpec, phys: dict, n: int) -> list[dict]:
+    """``n`` physical starting points around ``phys`` (host arrays); the first is ``phys``."""
+    phys = {k: np.asarray(v, np.float64) for k, v in phys.items()}
+    out = []
+    for k in range(n):
+        wf, ef = _WIDTH[k % len(_WIDTH)], _ETA[k % len(_ETA)]
+        if k >= len(_WIDTH):  # beyond the table: a deterministic spread
+            rng = np.random.default_rng(k)
+            wf, ef = float(np.exp(rng.normal(0, 0.5))), float(np.exp(rng.normal(0, 0.8)))
+        p = dict(phys)
+        if spec.name == "cook-torrance":
+            m = phys["m"] * wf
+            eta = 1.0 + (phys["eta"] - 1.0) * ef
+            gain = wf * wf * np.asarray(f0_from_eta(phys["eta"])) / np.asarray(f0_from_eta(eta))
+            p["m"], p["eta"] = m, eta
+            if spec.coupled:
+                p["ks"] = np.clip(phys["ks"] * np.mean(gain), 0.02, 0.98)
+            else:
+                p["ks"] = phys["ks"] * gain
+        elif "shininess" in phys:
+            n_new = phys["shininess"] / (wf * wf)
+            p["shininess"] = n_new
+            p["ks"] = phys["ks"] * (phys["shininess"] + 2.0) / (n_new + 2.0)
+        out.append(p)
+    return out

@@ -1,0 +1,148 @@
+"""The compiled solve: every multistart of one (or many) fits in one jitted call.
+
+``optimistix.least_squares`` runs under ``jax.vmap`` over the starting points
+(and, for :func:`brdffit.fit_many`, over materials as well); the start with the
+lowest final cost is kept, and its Jacobian gives the covariance. The compiled
+function is cached per :class:`SolveConfig` and input shape, so repeated fits
+of tables of one size compile once.
+"""
+
+from __future__ import annotations
+
+import functools
+from dataclasses import dataclass
+
+import jax
+import jax.numpy as jnp
+import optimistix as optx
+from jax.flatten_util import ravel_pytree
+
+from ._init import guess
+from ._metrics import residual, transform_data
+from ._parameters import ModelSpec
+from ._uncertainty import covariances
+
+SOLVERS = {
+    "levenberg-marquardt": optx.LevenbergMarquardt,
+    "gauss-newton": optx.GaussNewton,
+    "dogleg": optx.Dogleg,
+}
+
+
+def check_solver(solver: str) -> str:
+    if solver not in SOLVERS:
+        options = ", ".join(repr(s) for s in SOLVERS)
+        raise ValueError(f"`fit(solver=...)` must be one of {options}, got {solver!r}.")
+    return solver
+
+
+@dataclass(frozen=True)
+class SolveConfig:
+    """Everything static about a solve (hashable: it keys the compile cache)."""
+
+    spec: ModelSpec
+    free: tuple[str, ...]
+    metric: str
+    solver: str
+    max_steps: int
+    rtol: float
+    atol: float
+
+
+def _residual_fn(config: SolveConfig):
+    spec = config.spec
+
+    def fn(y, args):
+        fixed, data = args
+        model = spec.build(spec.physical({**y, **fixed}))
+        f = model(data["wi"], data["wo"])
+        r = residual(config.metric, f, data["values"], data["wi"][:, 2], data["weight"])
+        return r / data["scale"]
+
+    return fn
+
+
+def _solve_one(config: SolveConfig, y0s: dict, fixed: dict, data: dict) -> dict:
+    """Solve all starts ``y0s`` (leading axis S) of one table; keep the best."""
+    fn = _residual_fn(config)
+    solver = SOLVERS[config.solver](rtol=config.rtol, atol=config.atol)
+
+    def run(y0):
+        sol = optx.least_squares(
+            fn, solver, y0, args=(fixed, data), max_steps=config.max_steps, throw=False
+        )
+        r = fn(sol.value, (fixed, data))
+        return sol.value, sol.result, sol.stats["num_steps"], 0.5 * jnp.sum(r * r)
+
+    ys, results, steps, costs = jax.vmap(run)(y0s)
+    ranked = jnp.where(jnp.isfinite(costs), costs, jnp.inf)
+    best = jnp.argmin(ranked)
+    pick = functools.partial(jax.tree_util.tree_map, lambda a: a[best])
+    y = pick(ys)
+    result = pick(results)
+
+    # covariance in unconstrained coordinates, mapped to physical units
+    y_flat, unravel = ravel_pytree(y)
+
+    def r_flat(v):
+        return fn(unravel(v), (fixed, data)).reshape(-1)
+
+    def phys_flat(v):
+        return ravel_pytree(config.spec.physical({**unravel(v), **fixed}))[0]
+
+    phys = config.spec.physical({**y, **fixed})
+    _, unravel_phys = ravel_pytree(phys)
+    n_res = jnp.sum(data["weight"] > 0) * data["values"].shape[1]
+    cov_s, cov_c = covariances(
+        jax.jacfwd(r_flat)(y_flat), r_flat(y_flat), jax.jacfwd(phys_flat)(y_flat), n_res
+    )
+
+    # fit quality, per channel, over samples with non-zero weight
+    model = config.spec.build(phys)
+    f = model(data["wi"], data["wo"])
+    used = (data["weight"] > 0)[:, None]
+    count = jnp.maximum(jnp.sum(used), 1)
+    rmse = jnp.sqrt(jnp.sum(jnp.where(used, (f - data["values"]) ** 2, 0.0), 0) / count)
+    r = residual(config.metric, f, data["values"], data["wi"][:, 2], data["weight"])
+    rmse_metric = jnp.sqrt(jnp.sum(jnp.where(used, r * r, 0.0), 0) / count)
+    return {
+        "phys": phys,
+        "stderr_sandwich": unravel_phys(jnp.sqrt(jnp.abs(jnp.diag(cov_s)))),
+        "stderr_classic": unravel_phys(jnp.sqrt(jnp.abs(jnp.diag(cov_c)))),
+        "result": result,
+        "steps": steps[best],
+        "cost": costs[best] * data["scale"] ** 2,
+        "costs": costs * data["scale"] ** 2,
+        "best": best,
+        "rmse": rmse,
+        "rmse_metric": rmse_metric,
+    }
+
+
+@functools.cache
+def compiled_solve(config: SolveConfig, batched: bool):
+    """The jitted solve for ``config``; ``batched`` adds a leading material axis."""
+    fn = functools.partial(_solve_one, config)
+    return jax.jit(jax.vmap(fn) if batched else fn)
+
+
+@functools.cache
+def compiled_guess(spec: ModelSpec, batched: bool):
+    """The jitted initial guess for ``spec``; ``batched`` adds a leading material axis."""
+
+    def fn(data):
+        return guess(spec, data["wi"], data["wo"], data["values"], data["weight"] > 0)
+
+    return jax.jit(jax.vmap(fn) if batched else fn)
+
+
+def data_scale(metric: str, values, cos_i, weight):
+    """RMS of the metric's image of the data: residuals are divided by it (jittable).
+
+    The solution and both covariance forms are invariant to this scale; it only
+    makes the absolute tolerance ``atol`` relative to the data.
+    """
+    img = transform_data(metric, values, cos_i) * weight[:, None]
+    used = (weight > 0)[:, None]
+    ms = jnp.sum(jnp.where(used, img * img, 0.0)) / jnp.maximum(jnp.sum(used), 1)
+    return jnp.where(ms > 0, jnp.sqrt(ms), 1.0)

@@ -1,0 +1,18 @@
+"""Readers and writers for reflectance data: CSV, MERL ``.binary``, pbrt ``.brdf``, NPZ.
+
+``load(path, **options)`` and ``save(obj, path)`` dispatch on the extension;
+every reader raises :class:`FormatError` (naming the file and the line or byte
+offset) for a malformed file, and every writer is atomic.
+"""
+
+from ._csv import read_csv as read_csv, write_csv as write_csv
+from ._dispatch import load as load, save as save
+from ._errors import FormatError as FormatError
+from ._merl import (
+    load_merl as load_merl,
+    read_merl as read_merl,
+    save_merl as save_merl,
+    write_merl as write_merl,
+)
+from ._npz import read_npz as read_npz, write_npz as write_npz
+from ._pbrt import read_pbrt_brdf as read_pbrt_brdf, spectral_to_rgb as spectral_to_rgb

@@ -1,0 +1,38 @@
+"""The software shading path: meshes, cameras, lights, a tiled rasterizer, shaders, images.
+
+Public names are re-exported from :mod:`brdffit`; see ``notes/README_render.md``.
+"""
+
+from ._camera import OrthographicCamera as OrthographicCamera, PerspectiveCamera as PerspectiveCamera
+from ._image import (
+    comparison_sheet as comparison_sheet,
+    read_exr as read_exr,
+    write_exr as write_exr,
+    write_png as write_png,
+)
+from ._lights import (
+    AmbientLight as AmbientLight,
+    DirectionalLight as DirectionalLight,
+    PointLight as PointLight,
+)
+from ._mesh import (
+    Mesh as Mesh,
+    face_normals as face_normals,
+    icosphere as icosphere,
+    load_obj as load_obj,
+    make_mesh as make_mesh,
+    newell_normal as newell_normal,
+    uv_sphere as uv_sphere,
+    vertex_normals as vertex_normals,
+)
+from ._raster import Fragments as Fragments, interpolate as interpolate, rasterize as rasterize
+from ._render import render as render
+from ._scene import Scene as Scene, default_scene as default_scene
+from ._shading import (
+    SHADERS as SHADERS,
+    exact as exact,
+    flat_shading as flat_shading,
+    gouraud_shading as gouraud_shading,
+    phong_shading as phong_shading,
+    surface_radiance as surface_radiance,
+)
