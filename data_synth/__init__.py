@@ -14,6 +14,7 @@ MERL grid's single definition in ``brdffit._merl_table``.
 """
 
 from ._noise import Noise as Noise
+from ._output import merl_table as merl_table, save as save
 from ._recipes import (
     Recipe as Recipe,
     build as build,

@@ -4,8 +4,9 @@
     python -m data_synth build gold-in-plane-1pct -o gold.csv
     python -m data_synth build my-recipe.toml -o my.npz --seed 3
 
-The output format follows the extension of ``-o`` (``.csv``, ``.npz``, ...) through
-``brdffit.save``. ``brdffit synth`` offers the same and builds from options too.
+The output format follows the extension of ``-o`` (``.csv``, ``.npz``, ``.binary``)
+through ``brdffit.save``; ``.binary`` needs a ``merl-grid`` recipe. ``brdffit synth``
+offers the same and builds from options too.
 """
 
 from __future__ import annotations
@@ -21,7 +22,7 @@ def build_parser() -> argparse.ArgumentParser:
         prog=PROG,
         description="Synthetic gonioreflectometer data sets from named recipes.",
         formatter_class=argparse.RawDescriptionHelpFormatter,
-        epilog=__doc__.split("\n\n", 1)[1].split("\n\nThe output")[0],
+        epilog="examples:\n" + __doc__.split("\n\n", 1)[1].split("\n\nThe output")[0],
     )
     sub = parser.add_subparsers(dest="command", metavar="COMMAND")
     sub.add_parser("list", help="list the shipped recipes with their descriptions")
@@ -40,7 +41,6 @@ def main(argv: list[str] | None = None) -> int:
     import jax
 
     jax.config.update("jax_enable_x64", True)  # data files carry float64 values and angles
-    import brdffit
     import data_synth
 
     try:
@@ -49,7 +49,7 @@ def main(argv: list[str] | None = None) -> int:
                 print(f"{name}\n    {data_synth.recipe(name).description}")
             return 0
         samples = data_synth.build(args.recipe, seed=args.seed)
-        brdffit.save(samples, args.output)
+        data_synth.save(samples, args.output)
         print(f"wrote {args.output}: {data_synth.summary(samples)}")
         return 0
     except (ValueError, OSError) as err:

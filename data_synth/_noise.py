@@ -26,10 +26,11 @@ from __future__ import annotations
 import math
 from dataclasses import dataclass
 
-import jax
 import numpy as np
 
 import brdffit
+
+from . import _batch
 
 
 def _nonneg(name: str, value) -> float:
@@ -127,8 +128,7 @@ def jitter(w: np.ndarray, sigma_deg: float, normals: np.ndarray) -> np.ndarray:
     """
     ab = np.deg2rad(sigma_deg) * normals
     delta = np.hypot(ab[:, 0], ab[:, 1])
-    with jax.enable_x64(True):
-        t, b = (np.asarray(x, np.float64) for x in brdffit.tangent_frame(w))
+    t, b = _batch.call(brdffit.tangent_frame, w, pad_value=(0.0, 0.0, 1.0))
     sinc = np.sinc(delta / np.pi)  # sin(delta)/delta, 1 at delta = 0
     tangent = ab[:, :1] * t + ab[:, 1:] * b
     return np.cos(delta)[:, None] * w + sinc[:, None] * tangent

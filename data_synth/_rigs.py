@@ -15,17 +15,19 @@ from __future__ import annotations
 import numbers
 from typing import NamedTuple
 
-import jax
 import numpy as np
 
 import brdffit
 
+from . import _batch
 from ._random import check_seed, generator
 
 #: Light elevations of the default in-plane scan, degrees.
 IN_PLANE_THETA_I = (0.0, 15.0, 30.0, 45.0, 60.0, 75.0)
 #: Light elevations of the default hemisphere rig, degrees.
 HEMISPHERE_THETA_I = (10.0, 30.0, 50.0, 70.0)
+#: Draws per rejection round of :func:`half_vector_dense`.
+_HALF_VECTOR_CHUNK = 1 << 15
 
 
 class Geometry(NamedTuple):
@@ -37,8 +39,8 @@ class Geometry(NamedTuple):
 
 def _dirs(theta_rad, phi_rad) -> np.ndarray:
     """``brdffit.spherical_to_dir`` evaluated in float64 whatever JAX's default dtype."""
-    with jax.enable_x64(True):
-        return np.asarray(brdffit.spherical_to_dir(theta_rad, phi_rad), np.float64)
+    theta_rad, phi_rad = np.broadcast_arrays(np.asarray(theta_rad, float), phi_rad)
+    return _batch.call(brdffit.spherical_to_dir, theta_rad.ravel(), phi_rad.ravel())
 
 
 def _degrees(api: str, name: str, value, lo: float, hi: float, *, lo_open=False) -> np.ndarray:
@@ -129,10 +131,11 @@ def uniform(n: int, seed: int = 0) -> Geometry:
     r"""``n`` pairs with ``wi`` and ``wo`` independent and uniform in solid angle.
 
     ``cos theta = 1 - u`` with ``u`` uniform in ``[0, 1)`` (so ``cos theta`` lies in
-    ``(0, 1]``) and ``phi = 2 pi v``: density ``1/(2 pi)`` per steradian.
+    ``(0, 1]``) and ``phi = 2 pi v``: density ``1/(2 pi)`` per steradian. The first
+    ``k`` pairs are the same for every ``n >= k``.
     """
     n = _count("uniform", "n", n)
-    u = generator(check_seed("uniform", seed), "uniform").random((4, n))
+    u = generator(check_seed("uniform", seed), "uniform").random((n, 4)).T  # prefix-stable in n
     theta = np.arccos(1.0 - u[:2])
     phi = 2.0 * np.pi * u[2:]
     return Geometry(_dirs(theta[0], phi[0]), _dirs(theta[1], phi[1]))
@@ -142,10 +145,11 @@ def cosine_weighted(n: int, seed: int = 0) -> Geometry:
     r"""``n`` pairs with ``wi`` and ``wo`` independent, cosine-weighted (Malley's method).
 
     ``sin theta = sqrt(u)`` with ``u`` in ``[0, 1)`` and ``phi = 2 pi v``: density
-    ``cos theta / pi`` per steradian, so grazing directions are rare.
+    ``cos theta / pi`` per steradian, so grazing directions are rare. The first ``k``
+    pairs are the same for every ``n >= k``.
     """
     n = _count("cosine_weighted", "n", n)
-    u = generator(check_seed("cosine_weighted", seed), "cosine_weighted").random((4, n))
+    u = generator(check_seed("cosine_weighted", seed), "cosine_weighted").random((n, 4)).T
     theta = np.arcsin(np.sqrt(u[:2]))
     phi = 2.0 * np.pi * u[2:]
     return Geometry(_dirs(theta[0], phi[0]), _dirs(theta[1], phi[1]))
@@ -163,12 +167,14 @@ def half_vector_dense(n: int, seed: int = 0, *, power: float = 2.0) -> Geometry:
     with ``u, v, w, x`` uniform in ``[0, 1)`` and ``p = power`` (MERL's cell index is
     ``sqrt(theta_h / (pi/2)) * 90``, i.e. ``p = 2``). Before rejection
     ``P(theta_h < t) = (t / (pi/2))^(1/p)``: with ``p = 2``, 7.5 % of the draws have
-    ``theta_h < 0.5°``, where a uniform rig has almost none; that is what it takes to
+    ``theta_h < 0.5°``, and 11.3 % of the kept pairs have ``wo`` within 1° of the
+    mirror direction of ``wi`` (a uniform rig: 0.015 %). That is what it takes to
     see the highlight of a material with ``m`` about 0.01.
 
     Pairs with ``wi`` or ``wo`` at or below the horizon (``tan theta_h tan theta_d
     |cos phi_d| >= 1``) are rejected and more are drawn from the same stream until
-    ``n`` are kept, so the result is a deterministic function of ``(n, seed, power)``.
+    ``n`` are kept, so the result is a deterministic function of ``(seed, power)``:
+    the first ``k`` pairs are the same for every ``n >= k``.
     """
     n = _count("half_vector_dense", "n", n)
     p = float(power)
@@ -176,14 +182,15 @@ def half_vector_dense(n: int, seed: int = 0, *, power: float = 2.0) -> Geometry:
         raise ValueError(f"`half_vector_dense(power=...)` must be >= 1, got {power!r}.")
     rng = generator(check_seed("half_vector_dense", seed), "half_vector_dense")
     wis, wos, kept = [], [], 0
-    while kept < n:
-        batch = max(1024, int(1.5 * (n - kept)))
-        u = rng.random((4, batch))
-        with jax.enable_x64(True):
-            wi, wo = brdffit.half_diff_to_dirs(
-                u[0] ** p * (np.pi / 2), 2 * np.pi * u[1], u[2] * (np.pi / 2), 2 * np.pi * u[3]
-            )
-            wi, wo = np.asarray(wi, np.float64), np.asarray(wo, np.float64)
+    while kept < n:  # fixed-size chunks: the first k pairs do not depend on n
+        u = rng.random((_HALF_VECTOR_CHUNK, 4))
+        wi, wo = _batch.call(
+            brdffit.half_diff_to_dirs,
+            u[:, 0] ** p * (np.pi / 2),
+            2 * np.pi * u[:, 1],
+            u[:, 2] * (np.pi / 2),
+            2 * np.pi * u[:, 3],
+        )
         ok = (wi[:, 2] > 0.0) & (wo[:, 2] > 0.0)
         wis.append(wi[ok])
         wos.append(wo[ok])
@@ -207,9 +214,11 @@ def merl_grid(stride: int = 1) -> Geometry:
     from brdffit import _merl_table  # the MERL grid's single definition
 
     stride = _count("merl_grid", "stride", stride)
-    index = np.arange(0, _merl_table.MERL_CELLS, stride)
-    with jax.enable_x64(True):
-        wi, wo = (np.asarray(w, np.float64) for w in _merl_table.cell_centre_dirs(index))
+    theta_h, theta_d, phi_d = _merl_table.cell_centre_angles(
+        np.arange(0, _merl_table.MERL_CELLS, stride)
+    )
+    zeros = np.zeros_like(theta_h)
+    wi, wo = _batch.call(brdffit.half_diff_to_dirs, theta_h, zeros, theta_d, phi_d)
     ok = (wi[:, 2] > 0.0) & (wo[:, 2] > 0.0)
     return Geometry(wi[ok], wo[ok])
 

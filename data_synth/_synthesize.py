@@ -10,24 +10,14 @@ from __future__ import annotations
 
 import dataclasses
 
-import equinox as eqx
-import jax
 import jax.numpy as jnp
 import numpy as np
 
 import brdffit
 
+from . import _batch
 from ._noise import Noise, jitter, retro_keep, shot
 from ._random import check_seed, generator
-
-#: Smallest padded batch; batches are padded to powers of two so that one
-#: compilation serves every sample count of a similar size.
-_MIN_BUCKET = 1024
-
-
-@eqx.filter_jit
-def _eval(model, wi, wo):
-    return model(wi, wo)
 
 
 def evaluate(model, wi: np.ndarray, wo: np.ndarray) -> np.ndarray:
@@ -36,13 +26,11 @@ def evaluate(model, wi: np.ndarray, wo: np.ndarray) -> np.ndarray:
     The batch is padded to the next power of two with ``+z`` pairs (discarded), so
     repeated calls with different ``N`` reuse a handful of compilations.
     """
-    n = wi.shape[0]
-    size = max(_MIN_BUCKET, 1 << max(n - 1, 0).bit_length())
-    pad = np.zeros((size - n, 3))
-    pad[:, 2] = 1.0
-    with jax.enable_x64(True):
-        f = _eval(model, np.concatenate([wi, pad]), np.concatenate([wo, pad]))
-        return np.asarray(f, np.float64)[:n]
+    return _batch.call(_eval, wi, wo, pad_value=(0.0, 0.0, 1.0), static=(model,))
+
+
+def _eval(model, wi, wo):
+    return model(wi, wo)
 
 
 def describe_model(model) -> str:

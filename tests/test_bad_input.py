@@ -67,6 +67,13 @@ def test_parameter_with_too_many_dimensions():
         bf.Lambert(np.ones((2, 3)))
 
 
+def test_roughness_and_shininess_must_be_scalar():
+    with pytest.raises(ValueError, match=r"CookTorrance\(m\).*scalar.*\(3,\)"):
+        bf.CookTorrance(0.1, 0.5, np.array([0.1, 0.2, 0.3]), 1.5)
+    with pytest.raises(ValueError, match=r"Phong\(shininess\).*scalar.*\(2,\)"):
+        bf.Phong(0.1, 0.5, np.array([10.0, 20.0]))
+
+
 @pytest.mark.parametrize("shape", [(5, 2), (5, 4), (3, 1), ()])
 def test_directions_last_axis_not_three(shape):
     good = np.tile([0.0, 0.0, 1.0], (5, 1))

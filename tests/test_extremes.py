@@ -77,8 +77,9 @@ ETA_EXTREMES = [1.0 + 1e-7, 1.5, 1e3]
 def _model_grid():
     for m, eta in itertools.product(M_EXTREMES, ETA_EXTREMES):
         for dist, fres in itertools.product(("beckmann", "phong"), ("dielectric", "schlick")):
-            yield f"ct-{dist}-{fres}-m{m}-eta{eta}", bf.CookTorrance(
-                0.5, 1.0, m, eta, distribution=dist, fresnel=fres
+            yield (
+                f"ct-{dist}-{fres}-m{m}-eta{eta}",
+                bf.CookTorrance(0.5, 1.0, m, eta, distribution=dist, fresnel=fres),
             )
         yield f"ct-coupled-m{m}-eta{eta}", bf.CookTorrance.coupled(0.7, m, eta)
     for n in (0.0, 2.0, 1e4):

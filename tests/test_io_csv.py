@@ -68,7 +68,10 @@ def test_exact_round_trip(tmp_path, channels, weight):
 
 
 def test_reads_degrees_by_column_name(tmp_path):
-    text = "# a comment\nPhi_o, theta_o ,phi_i,theta_i,value,weight\n\n180,30,0,60,0.25,2\n90,0,45,0,-0.01,0\n"
+    text = (
+        "# a comment\nPhi_o, theta_o ,phi_i,theta_i,value,weight\n\n"
+        "180,30,0,60,0.25,2\n90,0,45,0,-0.01,0\n"
+    )
     s = brdffit.load(_write(tmp_path / "x.csv", text))
     ti, pi_, to, po = np.deg2rad([[60, 0], [0, 45], [30, 0], [180, 90]])
 
@@ -150,10 +153,14 @@ def test_radians_in_a_degrees_column(tmp_path):
 
 def test_other_bad_files(tmp_path):
     assert _error(_write(tmp_path / "e.csv", "\n\n# only comments\n")).line == 1
-    assert "no data" in str(_error(_write(tmp_path / "h.csv", "theta_i,phi_i,theta_o,phi_o,value\n")))
+    assert "no data" in str(
+        _error(_write(tmp_path / "h.csv", "theta_i,phi_i,theta_o,phi_o,value\n"))
+    )
     err = _error(_write(tmp_path / "u.csv", "theta_i,phi_i,theta_o,phi_o,value,alpha\n"))
     assert "unknown column 'alpha'" in str(err)
-    err = _error(_write(tmp_path / "w.csv", "theta_i,phi_i,theta_o,phi_o,value,weight\n1,0,1,0,1,-2\n"))
+    err = _error(
+        _write(tmp_path / "w.csv", "theta_i,phi_i,theta_o,phi_o,value,weight\n1,0,1,0,1,-2\n")
+    )
     assert err.line == 2 and "weight" in str(err)
     p = tmp_path / "b.csv"
     p.write_bytes(b"theta_i,phi_i,theta_o,phi_o,value\n1,0,1,0,\xff\n")
@@ -167,9 +174,23 @@ def test_writer_refuses_what_the_reader_rejects(tmp_path):
     spectral = _samples(channels=3).with_values(jnp.ones((200, 2)), channels=(500.0, 600.0))
     with pytest.raises(ValueError, match="npz"):
         brdffit.save(spectral, p)
-    below = Samples(jnp.array([[0.0, 0.6, -0.8]]), jnp.array([[0.0, 0.0, 1.0]]), jnp.ones((1, 1)),
-                    channels=("value",))
+    below = Samples(
+        jnp.array([[0.0, 0.6, -0.8]]),
+        jnp.array([[0.0, 0.0, 1.0]]),
+        jnp.ones((1, 1)),
+        channels=("value",),
+    )
     with pytest.raises(ValueError, match="below the horizon"):
         brdffit.save(below, p)
     assert p.read_text() == "untouched"  # a failed save leaves the old file alone
     assert sorted(os.listdir(tmp_path)) == ["keep.csv"]
+
+
+def test_dispatch_rejects_unknown_extensions_and_options(tmp_path):
+    p = _write(tmp_path / "x.csv", "theta_i,phi_i,theta_o,phi_o,value\n10,0,10,0,1\n")
+    with pytest.raises(ValueError, match="stride"):
+        brdffit.load(p, stride=2)  # a MERL option, not a CSV one
+    with pytest.raises(ValueError, match="unknown extension"):
+        brdffit.load(tmp_path / "x.txt")
+    with pytest.raises(ValueError, match="cannot write"):
+        brdffit.save(brdffit.load(p), tmp_path / "x.brdf")

@@ -42,7 +42,9 @@ def _ref_half_diff(wi, wo):
 
 def _ref_index(theta_h, theta_d, phi_d):
     ith = np.where(
-        theta_h <= 0, 0, np.clip(np.floor(np.sqrt(np.maximum(theta_h, 0) / (np.pi / 2)) * 90), 0, 89)
+        theta_h <= 0,
+        0,
+        np.clip(np.floor(np.sqrt(np.maximum(theta_h, 0) / (np.pi / 2)) * 90), 0, 89),
     )
     itd = np.clip(np.floor(theta_d / (np.pi / 2) * 90), 0, 89)
     phi_d = np.where(phi_d < 0, phi_d + np.pi, phi_d)
@@ -51,7 +53,11 @@ def _ref_index(theta_h, theta_d, phi_d):
 
 
 def _ref_centre(ith, itd, ipd):
-    return ((ith + 0.5) / 90) ** 2 * np.pi / 2, (itd + 0.5) / 90 * np.pi / 2, (ipd + 0.5) / 180 * np.pi
+    return (
+        ((ith + 0.5) / 90) ** 2 * np.pi / 2,
+        (itd + 0.5) / 90 * np.pi / 2,
+        (ipd + 0.5) / 180 * np.pi,
+    )
 
 
 def _ref_dirs(theta_h, theta_d, phi_d):
@@ -187,7 +193,7 @@ def test_model_file_layout_and_horizon_cells(model_file, model, ref_grid):
     assert np.all(raw[:, ~above] == -1.0)
     assert np.all(raw[:, above] >= 0)
     # A few valid cells: stored value * scale is the model at the cell centre.
-    pick = np.flatnonzero(above)[:: 100_003]
+    pick = np.flatnonzero(above)[::100_003]
     f = np.asarray(model(jnp.asarray(wi[pick]), jnp.asarray(wo[pick])))
     assert_allclose(raw[:, pick].T * SCALE, f, rtol=1e-12)  # centre dirs from two code paths
 
@@ -232,7 +238,11 @@ def test_merl_table_matches_model_within_cell_quantisation(model_file, model):
         [(idx[0] / 90) ** 2 * np.pi / 2, idx[1] / 90 * np.pi / 2, idx[2] / 180 * np.pi], -1
     )
     hi = np.stack(
-        [((idx[0] + 1) / 90) ** 2 * np.pi / 2, (idx[1] + 1) / 90 * np.pi / 2, (idx[2] + 1) / 180 * np.pi],
+        [
+            ((idx[0] + 1) / 90) ** 2 * np.pi / 2,
+            (idx[1] + 1) / 90 * np.pi / 2,
+            (idx[2] + 1) / 180 * np.pi,
+        ],
         -1,
     )
     corners = [c] + [

@@ -190,16 +190,26 @@ def _ct_by_hand(kd, ks, m, eta, ti, to, distribution="beckmann", fresnel="dielec
     """
     th = math.radians((to - ti) / 2)
     td = math.radians((ti + to) / 2)
-    ci, co, ch, c = math.cos(math.radians(ti)), math.cos(math.radians(to)), math.cos(th), math.cos(td)
+    ci, co, ch, c = (
+        math.cos(math.radians(ti)),
+        math.cos(math.radians(to)),
+        math.cos(th),
+        math.cos(td),
+    )
     if distribution == "beckmann":
-        d = math.exp(-math.tan(th) ** 2 / m**2) / (math.pi * m**2 * ch**4)
+        d = math.exp(-(math.tan(th) ** 2) / m**2) / (math.pi * m**2 * ch**4)
     else:
         n = 2 / m**2 - 2
         d = (n + 2) / (2 * math.pi) * ch**n
     g = min(1.0, 2 * ch * co / c, 2 * ch * ci / c)
     if fresnel == "dielectric":
         gg = math.sqrt(eta**2 + c**2 - 1)
-        f = 0.5 * (gg - c) ** 2 / (gg + c) ** 2 * (1 + ((c * (gg + c) - 1) / (c * (gg - c) + 1)) ** 2)
+        f = (
+            0.5
+            * (gg - c) ** 2
+            / (gg + c) ** 2
+            * (1 + ((c * (gg + c) - 1) / (c * (gg - c) + 1)) ** 2)
+        )
     else:
         f0 = ((eta - 1) / (eta + 1)) ** 2
         f = f0 + (1 - f0) * (1 - c) ** 5
@@ -248,7 +258,7 @@ def test_phong_distribution_uses_walter_shininess():
     d_ratio = float(evaluate(ct, wi, wo)[0]) / float(
         evaluate(bf.CookTorrance(0.0, 1.0, m, 1.5), wi, wo)[0]
     )
-    beck = math.exp(-math.tan(math.radians(5)) ** 2 / m**2) / (math.pi * m**2 * ch**4)
+    beck = math.exp(-(math.tan(math.radians(5)) ** 2) / m**2) / (math.pi * m**2 * ch**4)
     assert_allclose(d_ratio, (n + 2) / (2 * math.pi) * ch**n / beck, rtol=1e-11)
 
 
@@ -282,6 +292,25 @@ def test_channels_are_independent():
     for c in range(3):
         one = evaluate(bf.CookTorrance(RGB_KD[c], RGB_KS[c], 0.3, RGB_ETA[c]), wi, wo)
         assert_allclose(rgb[c], one[0], rtol=1e-13)
+
+
+@pytest.mark.parametrize("n_channels", [2, 8, 9, 31])  # both sides of the unroll limit (8)
+def test_many_channels_match_single_channel_models(n_channels):
+    rng = np.random.default_rng(n_channels)
+    kd, ks = rng.uniform(0, 0.5, n_channels), rng.uniform(0, 0.5, n_channels)
+    eta = rng.uniform(1.1, 5.0, n_channels)
+    wi = np.stack([sph(t, 0) for t in (10, 40, 70)])
+    wo = np.stack([sph(t, 180) for t in (20, 35, 60)])
+    for fresnel in ("dielectric", "schlick"):
+        f = evaluate(bf.CookTorrance(kd, ks, 0.3, eta, fresnel=fresnel), wi, wo)
+        assert f.shape == (3, n_channels)
+        for c in (0, n_channels - 1):
+            one = bf.CookTorrance(kd[c], ks[c], 0.3, eta[c], fresnel=fresnel)
+            assert_allclose(f[:, c], evaluate(one, wi, wo)[:, 0], rtol=1e-13)
+    f = evaluate(bf.Phong(kd, ks, 20.0), wi, wo)
+    for c in (0, n_channels - 1):
+        assert_allclose(f[:, c], evaluate(bf.Phong(kd[c], ks[c], 20.0), wi, wo)[:, 0], rtol=1e-13)
+    assert_allclose(evaluate(bf.Lambert(kd), wi, wo), np.tile(kd / math.pi, (3, 1)), rtol=1e-14)
 
 
 # ---------------------------------------------------------------- transformations and dtypes
@@ -332,6 +361,29 @@ def test_float32_in_float32_out(name):
     g = jax.jit(jax.grad(lambda mdl: jnp.sum(mdl(wi, wo))))(model)
     for leaf in jax.tree_util.tree_leaves(g):
         assert_finite(leaf)
+
+
+def test_half_vector_precision_near_grazing_mirror_float32():
+    # Regression: |wi + wo| was formed as sqrt(2 + 2 wi.wo), which cancels when
+    # wi ~ -wo, i.e. the mirror configuration near grazing; f had a float32
+    # relative error of 2e-3 there.
+    rng = np.random.default_rng(3)
+    t = np.radians(rng.uniform(85.0, 89.9, 256))
+    p = rng.uniform(0, 2 * np.pi, 256)
+    wi = np.stack([np.sin(t) * np.cos(p), np.sin(t) * np.sin(p), np.cos(t)], -1)
+    t2 = np.minimum(t + np.radians(rng.uniform(-0.5, 0.5, 256)), np.radians(89.95))
+    p2 = p + np.pi
+    wo = np.stack([np.sin(t2) * np.cos(p2), np.sin(t2) * np.sin(p2), np.cos(t2)], -1)
+    model = bf.CookTorrance(0.0, 1.0, 0.2, 1.5)
+    f64 = evaluate(model, wi, wo)
+    f32 = evaluate(model, wi.astype(np.float32), wo.astype(np.float32))
+    # The float32 inputs are themselves rounded: compare with float64 evaluated on them.
+    f64_of_32 = evaluate(
+        model, wi.astype(np.float32).astype(np.float64), wo.astype(np.float32).astype(np.float64)
+    )
+    assert np.all(np.asarray(f64) > 0)
+    # 1e-4: the exp(-tan^2/m^2) argument reaches ~1e3 here, amplifying float32 rounding
+    assert_allclose(f32, f64_of_32, rtol=1e-4)
 
 
 # ---------------------------------------------------------------- static options

@@ -7,6 +7,7 @@ integrated) fraction of half-vector-dense samples near the mirror direction.
 
 from __future__ import annotations
 
+import equinox as eqx
 import numpy as np
 import pytest
 from scipy import integrate
@@ -14,6 +15,13 @@ from scipy import integrate
 import brdffit
 import data_synth
 from tests.helpers import assert_allclose, assert_finite
+
+
+@eqx.filter_jit
+def _truth(model, wi, wo):
+    """The model evaluated directly (jitted so that tests do not dispatch op by op)."""
+    return model(wi, wo)
+
 
 GOLD = brdffit.CookTorrance(kd=0.05, ks=1.0, m=0.2, eta=brdffit.material("gold").eta)
 
@@ -48,6 +56,9 @@ def test_same_seed_same_arrays_different_seed_differs():
         g1, g2, g3 = rig(500, seed=7), rig(500, seed=7), rig(500, seed=8)
         assert g1.wi.tobytes() == g2.wi.tobytes() and g1.wo.tobytes() == g2.wo.tobytes()
         assert not np.array_equal(g1.wi, g3.wi)
+        # Prefix-stable: asking for more pairs extends the set, it does not reshuffle it.
+        longer = rig(2000, seed=7)
+        assert np.array_equal(longer.wi[:500], g1.wi) and np.array_equal(longer.wo[:500], g1.wo)
 
 
 @pytest.mark.parametrize("ext", [".csv", ".npz"])
@@ -82,7 +93,7 @@ def test_multiplicative_noise_mean_and_std():
     sigma = 0.03
     geo = data_synth.uniform(20000, seed=1)
     s = data_synth.synthesize(GOLD, geo, noise=sigma, seed=0)
-    truth = np.asarray(GOLD(geo.wi, geo.wo))  # the model itself, straight
+    truth = np.asarray(_truth(GOLD, geo.wi, geo.wo))  # the model itself, straight
     rel = (_np(s)[2] - truth) / truth
     m = rel.size  # 60000 independent errors
     # Tolerances: 5 standard errors of the sample mean (sigma/sqrt(M)) and of the
@@ -290,7 +301,7 @@ def test_half_vector_dense_puts_the_stated_fraction_near_the_mirror_direction():
     mirror = geo.wi * np.array([-1.0, -1.0, 1.0])
     frac = np.mean(np.rad2deg(_angle(geo.wo, mirror)) < 1.0)
     expected = _expected_fraction_within(1.0)
-    assert 0.07 < expected < 0.12  # the stated fraction: about 8 %
+    assert 0.11 < expected < 0.115  # the stated fraction: 11.3 %
     # Binomial standard error sqrt(p (1 - p) / n); 5 of them.
     assert abs(frac - expected) < 5 * np.sqrt(expected * (1 - expected) / n)
     # A uniform rig puts the 1-degree cone's share there: (1 - cos 1°) ~ 1.5e-4.

@@ -157,9 +157,7 @@ def _fresnel_reference_formula(c: float, eta: float, plus_one_typo: bool = False
     """REFERENCE §2 written out with math scalars; optionally with the lecture's typo."""
     g2 = eta**2 + c**2 + (1.0 if plus_one_typo else -1.0)
     g = math.sqrt(g2)
-    return (
-        0.5 * (g - c) ** 2 / (g + c) ** 2 * (1 + ((c * (g + c) - 1) / (c * (g - c) + 1)) ** 2)
-    )
+    return 0.5 * (g - c) ** 2 / (g + c) ** 2 * (1 + ((c * (g + c) - 1) / (c * (g - c) + 1)) ** 2)
 
 
 @pytest.mark.parametrize("eta", [1.0001, 1.33, 1.5, 2.4, 10.0, 1e3])
@@ -209,7 +207,9 @@ def test_fresnel_is_not_the_lecture_typo():
     assert abs(got - typo) > 1e-3, "implements g^2 = eta^2 + c^2 + 1 (the lecture's typo)"
     assert_allclose(got, 0.04, rtol=1e-12)
     c = 0.5
-    assert abs(float(bf.fresnel_dielectric(c, eta)) - _fresnel_reference_formula(c, eta, True)) > 1e-3
+    assert (
+        abs(float(bf.fresnel_dielectric(c, eta)) - _fresnel_reference_formula(c, eta, True)) > 1e-3
+    )
 
 
 def test_fresnel_broadcasts_per_channel():

@@ -41,7 +41,13 @@ _INV_PI = 1.0 / np.pi
 
 
 def _param(
-    name: str, value, *, positive: bool = False, nonneg: bool = False, above: float | None = None
+    name: str,
+    value,
+    *,
+    positive: bool = False,
+    nonneg: bool = False,
+    above: float | None = None,
+    scalar: bool = False,
 ):
     """Store a parameter as an array; check its range when it is concrete."""
     if value is None or isinstance(value, jax.core.Tracer) or type(value) is object:
@@ -49,6 +55,8 @@ def _param(
     if isinstance(value, jax.ShapeDtypeStruct):
         return value
     arr = jnp.asarray(value)
+    if scalar and arr.ndim != 0:
+        raise ValueError(f"`{name}` must be a scalar, got shape {arr.shape}.")
     if arr.ndim > 1:
         raise ValueError(
             f"`{name}` must be a scalar or a per-channel vector (C,), got shape {arr.shape}."
@@ -79,7 +87,8 @@ class AbstractBRDF(eqx.Module):
     """Base class: validates directions, applies the horizon mask, fixes the dtype.
 
     Subclasses implement :meth:`_eval` on the per-component cosines (structure
-    of arrays) and return ``f`` of shape ``(..., C)`` before masking.
+    of arrays) and return the masked ``f`` of shape ``(..., C)``, built with
+    :func:`_per_channel`.
     """
 
     name: ClassVar[str] = "brdf"
@@ -92,9 +101,7 @@ class AbstractBRDF(eqx.Module):
         wi = jnp.asarray(wi, dtype)
         wo = jnp.asarray(wo, dtype)
         params = jax.tree_util.tree_map(lambda p: jnp.asarray(p, dtype), self)
-        geom = _Geometry.of(wi, wo)
-        f = params._eval(geom)
-        return jnp.where(geom.above[..., None], f, 0.0)
+        return params._eval(_Geometry.of(wi, wo))
 
     @abc.abstractmethod
     def _eval(self, g: _Geometry) -> Array:
@@ -120,11 +127,14 @@ class _Geometry(NamedTuple):
         wi_dot_wo = ix * ox + iy * oy + iz * oz
         floor = cos_floor(wi.dtype)
         above = (iz > floor) & (oz > floor)
-        # |wi + wo|^2 = 2 + 2 wi.wo; zero only when wi = -wo (masked: below horizon).
-        norm = safe_sqrt(2.0 + 2.0 * wi_dot_wo)
+        # |wi + wo| from the summed components, not from 2 + 2 wi.wo: that form cancels
+        # catastrophically near wi = -wo, which is the grazing mirror configuration
+        # (relative error 2e-3 of f in float32 there). Zero only when wi = -wo.
+        sx, sy, sz = ix + ox, iy + oy, iz + oz
+        norm = safe_sqrt(sx * sx + sy * sy + sz * sz)
         ok = above & (norm > 0)
         inv = jnp.where(ok, 1.0 / jnp.where(ok, norm, 1.0), 0.0)
-        hz = (iz + oz) * inv
+        hz = sz * inv
         hd = 0.5 * norm  # wo.h = (1 + wi.wo)/|wi + wo| = |wi + wo|/2 for unit vectors
         return _Geometry(
             ci=iz,
@@ -143,6 +153,33 @@ def _channels(x: Array) -> Array:
     return jnp.atleast_1d(x)
 
 
+#: Up to this many channels, :func:`_per_channel` unrolls the channel loop.
+_UNROLL_MAX_CHANNELS = 8
+
+
+def _per_channel(g: _Geometry, fn, shared: tuple[Array, ...], *params: Array) -> Array:
+    """``f`` of shape ``(..., C)``: ``fn(shared, *params)`` per channel, masked at the horizon.
+
+    ``shared`` holds channel-independent arrays of the geometry's shape (computed
+    once); ``params`` are the per-channel parameters, scalar or ``(C,)``.
+
+    For ``C <= 8`` (RGB) each channel is evaluated on ``(...)``-shaped arrays
+    with scalar parameters and the results are stacked last. XLA then runs
+    every channel as a contiguous, vectorised loop and writes the interleaved
+    ``(N, C)`` output once; broadcasting ``(N, 1)`` against ``(C,)`` instead ran
+    2-4x slower on CPU (benchmarks/eval_throughput.py). More channels (spectral
+    data) use that broadcast form to keep the program small.
+    """
+    params = [_channels(p) for p in params]
+    n_channels = int(np.broadcast_shapes(*(p.shape for p in params))[0])
+    if n_channels <= _UNROLL_MAX_CHANNELS:
+        params = [jnp.broadcast_to(p, (n_channels,)) for p in params]
+        cols = [fn(shared, *(p[c] for p in params)) for c in range(n_channels)]
+        return jnp.stack([jnp.where(g.above, col, 0.0) for col in cols], axis=-1)
+    f = fn(tuple(x[..., None] for x in shared), *params)
+    return jnp.where(g.above[..., None], f, 0.0)
+
+
 class Lambert(AbstractBRDF):
     r"""Ideal diffuse reflector, ``f = kd / pi``.
 
@@ -157,7 +194,17 @@ class Lambert(AbstractBRDF):
         self.kd = _param("Lambert(kd)", kd, nonneg=True)
 
     def _eval(self, g: _Geometry) -> Array:
-        return jnp.broadcast_to(_channels(self.kd) * _INV_PI, g.ci.shape + _channels(self.kd).shape)
+        def channel(shared, kd):
+            (zero,) = shared
+            return zero + kd * _INV_PI
+
+        return _per_channel(g, channel, (jnp.zeros_like(g.ci),), self.kd)
+
+
+def _diffuse_plus_lobe(shared, kd, ks):
+    """``kd/pi + ks * lobe`` for one channel (the Phong family)."""
+    (lobe,) = shared
+    return kd * _INV_PI + ks * lobe
 
 
 class Phong(AbstractBRDF):
@@ -182,13 +229,13 @@ class Phong(AbstractBRDF):
     def __init__(self, kd: ArrayLike, ks: ArrayLike, shininess: ArrayLike):
         self.kd = _param("Phong(kd)", kd, nonneg=True)
         self.ks = _param("Phong(ks)", ks, nonneg=True)
-        self.shininess = _param("Phong(shininess)", shininess, nonneg=True)
+        self.shininess = _param("Phong(shininess)", shininess, nonneg=True, scalar=True)
 
     def _eval(self, g: _Geometry) -> Array:
         r_dot_wo = 2.0 * g.ci * g.co - g.wi_dot_wo  # mirror of wi about z, dotted with wo
         n = self.shininess
         lobe = (n + 2.0) / (2.0 * jnp.pi) * safe_pow(r_dot_wo, n)
-        return _channels(self.kd) * _INV_PI + _channels(self.ks) * lobe[..., None]
+        return _per_channel(g, _diffuse_plus_lobe, (lobe,), self.kd, self.ks)
 
 
 class BlinnPhong(AbstractBRDF):
@@ -215,12 +262,12 @@ class BlinnPhong(AbstractBRDF):
     def __init__(self, kd: ArrayLike, ks: ArrayLike, shininess: ArrayLike):
         self.kd = _param("BlinnPhong(kd)", kd, nonneg=True)
         self.ks = _param("BlinnPhong(ks)", ks, nonneg=True)
-        self.shininess = _param("BlinnPhong(shininess)", shininess, nonneg=True)
+        self.shininess = _param("BlinnPhong(shininess)", shininess, nonneg=True, scalar=True)
 
     def _eval(self, g: _Geometry) -> Array:
         n = self.shininess
         lobe = (n + 8.0) / (8.0 * jnp.pi) * safe_pow(g.hz, n)
-        return _channels(self.kd) * _INV_PI + _channels(self.ks) * lobe[..., None]
+        return _per_channel(g, _diffuse_plus_lobe, (lobe,), self.kd, self.ks)
 
 
 class CookTorrance(AbstractBRDF):
@@ -272,7 +319,7 @@ class CookTorrance(AbstractBRDF):
         self.fresnel = _choice("CookTorrance", "fresnel", fresnel, ("dielectric", "schlick"))
         self.kd = _param("CookTorrance(kd)", kd, nonneg=True)
         self.ks = _param("CookTorrance(ks)", ks, nonneg=True)
-        self.m = _param("CookTorrance(m)", m, positive=True)
+        self.m = _param("CookTorrance(m)", m, positive=True, scalar=True)
         self.eta = _param("CookTorrance(eta)", eta, positive=True)
 
     @classmethod
@@ -297,18 +344,21 @@ class CookTorrance(AbstractBRDF):
         shininess = jnp.maximum(2.0 / (self.m * self.m) - 2.0, 0.0)
         return phong_d(cos_h, shininess)
 
-    def _fresnel(self, cos_d: Array) -> Array:
-        eta = _channels(self.eta)
+    def _fresnel(self, cos_d: Array, eta: Array) -> Array:
         if self.fresnel == "dielectric":
-            return fresnel_dielectric(cos_d[..., None], eta)
-        return fresnel_schlick(cos_d[..., None], f0_from_eta(eta))
+            return fresnel_dielectric(cos_d, eta)
+        return fresnel_schlick(cos_d, f0_from_eta(eta))
 
     def _eval(self, g: _Geometry) -> Array:
         d = self._distribution(g.hz)  # microfacet distribution
         gv = vcavity_g(g.hz, g.ci, g.co, g.hd)  # V-cavity shadowing/masking
         spec = d * gv / (4.0 * g.ci_safe * g.co_safe)
-        fr = self._fresnel(g.hd)  # (..., C) Fresnel per channel
-        return _channels(self.kd) * _INV_PI + _channels(self.ks) * fr * spec[..., None]
+
+        def channel(shared, kd, ks, eta):
+            spec, cos_d = shared
+            return kd * _INV_PI + ks * self._fresnel(cos_d, eta) * spec  # Fresnel per channel
+
+        return _per_channel(g, channel, (spec, g.hd), self.kd, self.ks, self.eta)
 
 
 MODELS: dict[str, type[AbstractBRDF]] = {

@@ -2,8 +2,9 @@
 
 A model (with parameters, a real material's eta, or a published Ngan 2005 fit) is
 measured on a rig's geometry with instrument effects, reproducibly from --seed,
-and written to -o; the format follows the extension (.csv, .npz, .binary) through
-brdffit.save. Values are f in sr^-1 (without the cosine); CSV angles in degrees.
+and written to -o; the format follows the extension (.csv, .npz; .binary for
+--geometry merl-grid) through brdffit.save. Values are f in sr^-1 (without the
+cosine); CSV angles are in degrees.
 
 examples:
   brdffit synth --model cook-torrance --material gold --m 0.2 --ks 0.5 \\
@@ -202,7 +203,6 @@ def run(args) -> int:
     import jax
 
     jax.config.update("jax_enable_x64", True)  # data files carry float64 values and angles
-    import brdffit
     import data_synth
 
     if args.list_recipes:
@@ -227,7 +227,7 @@ def run(args) -> int:
     else:
         recipe = _recipe_from_args(args)
     samples = data_synth.build(recipe, seed=args.seed)
-    brdffit.save(samples, args.output)
+    data_synth.save(samples, args.output)
     seed = recipe.seed if args.seed is None else args.seed
     print(f"wrote {args.output}: {data_synth.summary(samples)} (seed {seed})")
     return 0

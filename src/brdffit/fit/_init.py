@@ -11,14 +11,16 @@ The guess (:func:`guess`, jittable, masked so that padded samples are ignored):
    A straight-line fit (weighted by ``s``) of the left side against
    ``tan^2 theta_h`` gives ``m0 = sqrt(-1/slope)``; Phong exponents start from
    the equivalent ``n = 2/m^2 - 2`` (Blinn-Phong) or ``1/(2 m^2)`` (Phong).
-3. **Specular scale and eta.** For a small grid of widths around ``m0`` and of
-   indices ``eta`` in ``[1.02, 100]``, the *model itself* is evaluated with
-   ``kd = 0, ks = 1`` (no formula is repeated here). Per channel,
-   ``ks = exp(mean log(s / f_unit))`` over the highlight samples; the grid point
-   whose ``log(s / f_unit)`` varies least wins. Near-normal highlight samples pin
-   ``ks F0``, those at larger ``theta_d`` the rise of ``F`` and hence ``eta``.
-   For the coupled form ``ks`` is then limited to ``[0.02, 0.98]`` (a start, not
-   a fitted value, so this is not clipping of a fitted parameter).
+3. **Specular scale, diffuse level and eta (variable projection).** On a grid of
+   widths ``m0 x [0.5 .. 2]`` (9 values) and indices ``eta`` in ``[1.01, 201]``
+   (28 values, log-spaced in ``eta - 1``) the *model itself* is evaluated with
+   ``kd = 0, ks = 1`` (no formula is repeated here) giving the unit lobe ``u``.
+   ``f ~ kd/pi + ks u`` is linear in ``(kd, ks)``, so per channel they follow from
+   a 2x2 weighted least-squares solve (weights ``cos^2 theta_i``, the default
+   metric); the grid point with the smallest residual wins. Near-normal highlight
+   samples pin ``ks F0``, those at larger ``theta_d`` the rise of ``F`` and hence
+   ``eta``. For the coupled form ``ks`` is then limited to ``[0.02, 0.98]`` (a
+   start, not a fitted value, so this is not clipping of a fitted parameter).
 
 :func:`starts` turns one guess into ``multistart`` starting points: the first is
 the guess; the others scale the width (``m`` or the shininess) by factors from
@@ -37,8 +39,8 @@ from .._frame import half_vector
 from .._terms import f0_from_eta
 from ._parameters import ModelSpec
 
-_M_GRID = (0.7, 0.85, 1.0, 1.2, 1.45)
-_ETA_GRID = tuple(1.0 + np.geomspace(0.02, 99.0, 14))
+_M_GRID = (0.5, 0.6, 0.7, 0.85, 1.0, 1.2, 1.45, 1.7, 2.0)
+_ETA_GRID = tuple(1.0 + np.geomspace(0.01, 200.0, 28))
 
 
 def _masked_median(values, mask):
@@ -85,18 +87,29 @@ def guess(spec: ModelSpec, wi, wo, values, valid) -> dict:
     m0 = jnp.where(ok, jnp.sqrt(-1.0 / jnp.where(ok, slope, -1.0)), 0.3)
     m0 = jnp.clip(m0, 2e-3, 1.5)  # a starting value only
 
-    # 3. specular scale (and eta) by profiling the model's own unit lobe
-    w_hl = jnp.where(hl, s / jnp.where(smax > 0, smax, 1.0), 0.0)
-    log_s = jnp.log(jnp.maximum(s_c, tiny))
+    # 3. specular scale, diffuse level and eta by variable projection on a grid:
+    # for each (width, eta) the model's unit lobe u (kd = 0, ks = 1) is evaluated and
+    # (kd, ks) per channel solve the linear least squares f ~ kd/pi + ks u under
+    # cos_i weighting; the grid point with the smallest residual wins.
+    wsq = jnp.where(valid, ci * ci, 0.0)
 
     def score(width, eta):
-        unit = _unit_lobe(spec, width, eta)(wi, wo)[:, 0]
-        good = hl & (unit > 0)
-        wg = jnp.where(good, w_hl, 0.0)[:, None]
-        lr = log_s - jnp.log(jnp.where(good, unit, 1.0))[:, None]
-        mean = jnp.sum(wg * lr, 0) / jnp.maximum(jnp.sum(wg), 1e-300)
-        var = jnp.sum(wg * (lr - mean) ** 2) / jnp.maximum(jnp.sum(wg), 1e-300)
-        return jnp.where(jnp.isfinite(var), var, jnp.inf), jnp.exp(mean)
+        u = _unit_lobe(spec, width, eta)(wi, wo)[:, 0]
+        u = jnp.where(valid, u, 0.0)
+        a11 = jnp.sum(wsq) / np.pi**2
+        a12 = jnp.sum(wsq * u) / np.pi
+        a22 = jnp.sum(wsq * u * u)
+        b1 = jnp.sum(wsq[:, None] * values, 0) / np.pi
+        b2 = jnp.sum((wsq * u)[:, None] * values, 0)
+        det = a11 * a22 - a12 * a12
+        ok = det > 1e-12 * a11 * a22
+        det = jnp.where(ok, det, 1.0)
+        kd_ = jnp.where(ok, (a22 * b1 - a12 * b2) / det, kd)
+        ks_ = jnp.where(ok, (a11 * b2 - a12 * b1) / det, 0.0)
+        pred = kd_ / np.pi + ks_ * u[:, None]
+        ss = jnp.sum(wsq[:, None] * (pred - values) ** 2)
+        ss = jnp.where(jnp.isfinite(ss) & ok & jnp.all(ks_ > 0), ss, jnp.inf)
+        return ss, kd_, ks_
 
     if spec.name == "cook-torrance":
         widths = m0 * jnp.asarray(_M_GRID, dtype)
@@ -106,15 +119,17 @@ def guess(spec: ModelSpec, wi, wo, values, valid) -> dict:
         widths = jnp.maximum(base, 1.0) / jnp.asarray(_M_GRID, dtype) ** 2
         etas = jnp.ones((1,), dtype)
     ww, ee = jnp.meshgrid(widths, etas, indexing="ij")
-    var, ks = jax.vmap(score)(ww.reshape(-1), ee.reshape(-1))
-    best = jnp.argmin(var)
-    ks = ks[best]
-    ks = jnp.where(jnp.isfinite(ks) & (smax > 0), ks, 1e-3 * jnp.ones_like(ks))
+    ss, kds, kss = jax.vmap(score)(ww.reshape(-1), ee.reshape(-1))
+    best = jnp.argmin(ss)
+    found = jnp.isfinite(ss[best])
+    ks = jnp.where(found, kss[best], 1e-3 * jnp.ones_like(kd))
+    kd = jnp.where(found & (kds[best] > 0), kds[best], kd)
     ks = jnp.maximum(ks, tiny)
-    width = ww.reshape(-1)[best]
+    kd = jnp.maximum(kd, np.pi * tiny)
+    width = jnp.where(found, ww.reshape(-1)[best], ww.reshape(-1)[len(_M_GRID) // 2])
     if spec.name != "cook-torrance":
         return {"kd": kd, "ks": ks, "shininess": width}
-    eta = ee.reshape(-1)[best]
+    eta = jnp.where(found, ee.reshape(-1)[best], 1.5)
     if spec.coupled:
         return {"ks": jnp.clip(ks, 0.02, 0.98), "m": width, "eta": eta}
     return {"kd": kd, "ks": ks, "m": width, "eta": eta}

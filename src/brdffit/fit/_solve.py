@@ -47,6 +47,7 @@ class SolveConfig:
     max_steps: int
     rtol: float
     atol: float
+    explore_steps: int = 8
 
 
 def _residual_fn(config: SolveConfig):
@@ -63,23 +64,40 @@ def _residual_fn(config: SolveConfig):
 
 
 def _solve_one(config: SolveConfig, y0s: dict, fixed: dict, data: dict) -> dict:
-    """Solve all starts ``y0s`` (leading axis S) of one table; keep the best."""
+    """Solve one table from the starts ``y0s`` (leading axis S); keep the best.
+
+    Two phases in one compiled program: all S starts take up to
+    ``config.explore_steps`` solver steps together (vmapped); the start with the
+    lowest cost then runs to convergence (up to ``max_steps`` more steps). This
+    keeps the batched work at ``S * explore_steps`` steps instead of
+    ``S * max_steps`` while still letting every start compete.
+    """
     fn = _residual_fn(config)
     solver = SOLVERS[config.solver](rtol=config.rtol, atol=config.atol)
 
-    def run(y0):
+    def run(y0, steps):
         sol = optx.least_squares(
-            fn, solver, y0, args=(fixed, data), max_steps=config.max_steps, throw=False
+            fn, solver, y0, args=(fixed, data), max_steps=steps, throw=False
         )
         r = fn(sol.value, (fixed, data))
         return sol.value, sol.result, sol.stats["num_steps"], 0.5 * jnp.sum(r * r)
 
-    ys, results, steps, costs = jax.vmap(run)(y0s)
-    ranked = jnp.where(jnp.isfinite(costs), costs, jnp.inf)
-    best = jnp.argmin(ranked)
-    pick = functools.partial(jax.tree_util.tree_map, lambda a: a[best])
-    y = pick(ys)
-    result = pick(results)
+    n_starts = jax.tree_util.tree_leaves(y0s)[0].shape[0]
+    explore = min(config.explore_steps, config.max_steps)
+    if n_starts > 1 and explore > 0:
+        ys, _, steps0, costs = jax.vmap(lambda y0: run(y0, explore))(y0s)
+        ranked = jnp.where(jnp.isfinite(costs), costs, jnp.inf)
+        best = jnp.argmin(ranked)
+        y_best = jax.tree_util.tree_map(lambda a: a[best], ys)
+        steps0 = steps0[best]
+    else:
+        best = jnp.asarray(0)
+        y_best = jax.tree_util.tree_map(lambda a: a[0], y0s)
+        steps0 = jnp.asarray(0)
+        costs = None
+    y, result, steps1, cost = run(y_best, config.max_steps)
+    if costs is None:
+        costs = cost[None]
 
     # covariance in unconstrained coordinates, mapped to physical units
     y_flat, unravel = ravel_pytree(y)
@@ -110,8 +128,8 @@ def _solve_one(config: SolveConfig, y0s: dict, fixed: dict, data: dict) -> dict:
         "stderr_sandwich": unravel_phys(jnp.sqrt(jnp.abs(jnp.diag(cov_s)))),
         "stderr_classic": unravel_phys(jnp.sqrt(jnp.abs(jnp.diag(cov_c)))),
         "result": result,
-        "steps": steps[best],
-        "cost": costs[best] * data["scale"] ** 2,
+        "steps": steps0 + steps1,
+        "cost": cost * data["scale"] ** 2,
         "costs": costs * data["scale"] ** 2,
         "best": best,
         "rmse": rmse,

@@ -54,7 +54,9 @@ def read_merl(path) -> np.ndarray:
         size = os.fstat(fh.fileno()).st_size
         if size < HEADER_BYTES:
             raise FormatError(
-                path, f"truncated header: {size} bytes, a MERL file starts with 3 int32", offset=size
+                path,
+                f"truncated header: {size} bytes, a MERL file starts with 3 int32",
+                offset=size,
             )
         dims = np.frombuffer(fh.read(HEADER_BYTES), "<i4")
         for k, (got, want) in enumerate(zip(dims.tolist(), MERL_SHAPE)):
@@ -74,7 +76,9 @@ def read_merl(path) -> np.ndarray:
             )
         if size > FILE_BYTES:
             raise FormatError(
-                path, f"{size - FILE_BYTES} bytes of trailing data after the table", offset=FILE_BYTES
+                path,
+                f"{size - FILE_BYTES} bytes of trailing data after the table",
+                offset=FILE_BYTES,
             )
         raw = np.frombuffer(fh.read(FILE_BYTES - HEADER_BYTES), "<f8")
     if raw.size != 3 * MERL_CELLS:  # the file changed under us
@@ -156,7 +160,8 @@ def load_merl(
     if n is not None:
         if not isinstance(n, int | np.integer) or not 1 <= n <= keep.size:
             raise ValueError(
-                f"`load(n=...)` must be an integer in [1, {keep.size}] (the valid cells), got {n!r}."
+                f"`load(n=...)` must be an integer in [1, {keep.size}] (the valid cells), "
+                f"got {n!r}."
             )
         rng = np.random.default_rng(seed)
         keep = np.sort(rng.choice(keep, size=int(n), replace=False))
@@ -169,8 +174,9 @@ def load_merl(
     )
     if n is not None:
         notes += (("n", str(n)), ("seed", str(seed)))
-    meta = SampleMeta(source=os.fspath(path), format="merl", n_dropped=n_invalid + n_below,
-                      notes=notes)
+    meta = SampleMeta(
+        source=os.fspath(path), format="merl", n_dropped=n_invalid + n_below, notes=notes
+    )
     log.info("%s: dropped %d invalid and %d below-horizon cells", path, n_invalid, n_below)
     values = jnp.asarray(flat[:, keep].T)
     return Samples(jnp.asarray(wi), jnp.asarray(wo), values, channels=("r", "g", "b"), meta=meta)

@@ -75,12 +75,10 @@ def read_npz(path) -> Samples:
             archive, else the offset of the bad member's zip header).
     """
     path = os.fspath(path)
-    if not os.path.exists(path):
-        raise FileNotFoundError(path)
+    with open(path, "rb") as fh:
+        blob = io.BytesIO(fh.read())  # np.load leaks its own handle when an archive is corrupt
     try:
-        npz = np.load(path, allow_pickle=False)
-    except OSError:
-        raise
+        npz = np.load(blob, allow_pickle=False)
     except Exception as exc:  # numpy/zipfile raise many types for corrupt archives
         raise FormatError(path, f"not a valid .npz archive ({exc})", offset=0) from None
     if not isinstance(npz, np.lib.npyio.NpzFile):
@@ -102,7 +100,9 @@ def read_npz(path) -> Samples:
             try:
                 arr = npz[name]
             except Exception as exc:  # zlib, CRC, header and truncation errors alike
-                raise FormatError(path, f"member {name!r} is unreadable ({exc})", offset=where) from None
+                raise FormatError(
+                    path, f"member {name!r} is unreadable ({exc})", offset=where
+                ) from None
             if name == "header":
                 try:
                     head = json.loads(str(arr[()])) if arr.dtype.kind == "U" else None
@@ -122,9 +122,7 @@ def read_npz(path) -> Samples:
                     path, f"member {name!r} must be floating point, got {arr.dtype}", offset=where
                 )
             if arr.ndim != (1 if name == "weight" else 2):
-                raise FormatError(
-                    path, f"member {name!r} has shape {arr.shape}", offset=where
-                )
+                raise FormatError(path, f"member {name!r} has shape {arr.shape}", offset=where)
             if not np.all(np.isfinite(arr)):
                 raise FormatError(path, f"member {name!r} holds NaN or infinity", offset=where)
             arrays[name] = arr

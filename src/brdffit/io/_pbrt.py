@@ -104,7 +104,9 @@ def read_pbrt_brdf(path, *, channels: str = "rgb") -> Samples:
         raise FormatError(path, "no numbers: expected numWls first", offset=len(raw))
     nw = vals[0]
     if nw != np.round(nw) or not 1 <= nw <= 10_000:
-        raise FormatError(path, f"numWls must be a whole number >= 1, got {nw!r}", offset=int(offs[0]))
+        raise FormatError(
+            path, f"numWls must be a whole number >= 1, got {nw!r}", offset=int(offs[0])
+        )
     nw = int(nw)
     if vals.size < 1 + nw:
         raise FormatError(

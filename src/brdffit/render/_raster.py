@@ -128,17 +128,26 @@ def _visibility(xy, z, w, faces, size: int, tile: int, chunk: int, cull_backface
     ty0 = (jnp.maximum(j0, 0) // tile).astype(jnp.int32)
     ty1 = (jnp.minimum(j1, size - 1) // tile).astype(jnp.int32)
     t_idx = jnp.arange(nt, dtype=jnp.int32)
-    ox = (t_idx[:, None] >= tx0[None]) & (t_idx[:, None] <= tx1[None])  # (nt, F)
-    oy = (t_idx[:, None] >= ty0[None]) & (t_idx[:, None] <= ty1[None])
-    overlap = (oy[:, None, :] & ox[None, :, :] & valid[None, None, :]).reshape(nt * nt, n_faces)
-    # Two-level selection of "the k-th face meeting tile t": faces in blocks of
-    # _BLOCK, a cumulative count over blocks, then a search inside one block.
-    # (A full cumsum over (tiles, faces) is several times slower on CPU.)
+    # A face meets tile (ty, tx) iff its row range holds ty and its column range tx:
+    # the (tiles x faces) overlap is the product of two (nt x faces) masks and is
+    # never formed. Faces go in blocks of _BLOCK; the number of faces of block b
+    # meeting each tile is one small matrix product, its running sum over blocks
+    # locates "the k-th face of tile t", and a search inside that block finishes it.
     n_blocks = -(-n_faces // _BLOCK)
-    pad = n_blocks * _BLOCK - n_faces
-    bits = jnp.pad(overlap, ((0, 0), (0, pad + _BLOCK))).reshape(nt * nt, n_blocks + 1, _BLOCK)
-    cum = jnp.cumsum(jnp.sum(bits[:, :n_blocks], axis=2, dtype=jnp.int32), axis=1)  # (T, NB)
-    cum = jnp.pad(cum, ((0, 0), (1, 0)))  # cum[:, b] = faces in blocks before b
+    pad = (0, n_blocks * _BLOCK - n_faces + _BLOCK)  # + one empty block, the sentinel
+    ox = (t_idx[:, None] >= tx0[None]) & (t_idx[:, None] <= tx1[None]) & valid[None]
+    oy = (t_idx[:, None] >= ty0[None]) & (t_idx[:, None] <= ty1[None])
+    ox = lax.optimization_barrier(jnp.pad(ox, ((0, 0), pad)).reshape(nt, n_blocks + 1, _BLOCK))
+    oy = lax.optimization_barrier(jnp.pad(oy, ((0, 0), pad)).reshape(nt, n_blocks + 1, _BLOCK))
+    # Exact in float32: the counts are at most _BLOCK.
+    per_block = jnp.einsum("ubk,vbk->uvb", oy.astype(jnp.float32), ox.astype(jnp.float32))
+    per_block = lax.optimization_barrier(
+        per_block[:, :, :n_blocks].reshape(nt * nt, n_blocks).astype(jnp.int32)
+    )
+    cum = jnp.pad(jnp.cumsum(per_block, axis=1), ((0, 0), (1, 0)))  # faces before block b
+    cum = lax.optimization_barrier(cum)
+    tile_y = jnp.repeat(t_idx, nt)
+    tile_x = jnp.tile(t_idx, nt)
 
     # Pixel centres of each tile, (T, P).
     local = jnp.arange(tile, dtype=dtype)
@@ -151,24 +160,25 @@ def _visibility(xy, z, w, faces, size: int, tile: int, chunk: int, cull_backface
     sentinel = jnp.zeros((1, 5, 3), dtype).at[0, 0, 2].set(-1.0).at[0, 3, 2].set(1.0)
     coef_p = jnp.concatenate([coef, sentinel], axis=0)
 
-    def select_one(row, brow, k):
+    def select_one(row, ty_, tx_, k):
         """Index of the k-th (1-based) face meeting one tile; n_faces when there is none."""
         blk = jnp.searchsorted(row, k, side="left", method="scan") - 1  # block holding it
         blk = jnp.clip(blk, 0, n_blocks)
         rest = k - row[blk]  # its rank inside the block, 1-based
-        inblock = jnp.cumsum(brow[blk], axis=-1, dtype=jnp.int32)  # (chunk, _BLOCK)
+        bits = oy[ty_, blk] & ox[tx_, blk]  # (chunk, _BLOCK)
+        inblock = jnp.cumsum(bits, axis=-1, dtype=jnp.int32)
         pos = jnp.argmax(inblock >= rest[:, None], axis=-1)
-        face = blk * _BLOCK + pos
+        face = (blk * _BLOCK + pos).astype(jnp.int32)
         found = (k <= row[-1]) & (face < n_faces)
-        return jnp.where(found, face, n_faces)
+        return jnp.where(found, face, jnp.int32(n_faces))
 
-    select = jax.vmap(select_one, in_axes=(0, 0, None))
+    select = jax.vmap(select_one, in_axes=(0, 0, 0, None))
 
-    def make_body(rows, brows, pxs, pys):
+    def make_body(rows, tys, txs, pxs, pys):
         def body(state):
             p, zbuf, fbuf = state
             want = p * chunk + 1 + jnp.arange(chunk, dtype=jnp.int32)  # k-th face of the tile
-            cand = select(rows, brows, want)  # (A, chunk), F means none
+            cand = select(rows, tys, txs, want)  # (A, chunk), F means none
             c = coef_p[cand]  # (A, chunk, 5, 3)
             pxe, pye = pxs[:, :, None], pys[:, :, None]
             l0 = _eval(c[:, None, :, 0], pxe, pye)
@@ -180,7 +190,7 @@ def _visibility(xy, z, w, faces, size: int, tile: int, chunk: int, cull_backface
             depth = jnp.where(inside, zq / jnp.where(inside, q, 1.0), jnp.inf)  # (A, P, chunk)
             k = jnp.argmin(depth, axis=-1)
             dmin = jnp.take_along_axis(depth, k[..., None], axis=-1)[..., 0]
-            fid = jnp.take_along_axis(cand, k, axis=-1)  # (A, P)
+            fid = jnp.take_along_axis(cand, k, axis=-1).astype(jnp.int32)  # (A, P)
             closer = dmin < zbuf
             return p + 1, jnp.where(closer, dmin, zbuf), jnp.where(closer, fid, fbuf)
 
@@ -205,11 +215,11 @@ def _visibility(xy, z, w, faces, size: int, tile: int, chunk: int, cull_backface
         n_pass = (limit + chunk - 1) // chunk
         if level == 0:
             p, zbuf, fbuf = lax.while_loop(
-                lambda s, n=n_pass: s[0] < n, make_body(cum, bits, px, py), (p, zbuf, fbuf)
+                lambda s, n=n_pass: s[0] < n, make_body(cum, tile_y, tile_x, px, py), (p, zbuf, fbuf)
             )
             continue
         sel = order[:n_sel]
-        body = make_body(cum[sel], bits[sel], px[sel], py[sel])
+        body = make_body(cum[sel], tile_y[sel], tile_x[sel], px[sel], py[sel])
         p, zs, fs = lax.while_loop(lambda s, n=n_pass: s[0] < n, body, (p, zbuf[sel], fbuf[sel]))
         zbuf, fbuf = zbuf.at[sel].set(zs), fbuf.at[sel].set(fs)
     img = fbuf.reshape(nt, nt, tile, tile).transpose(0, 2, 1, 3).reshape(nt * tile, nt * tile)
@@ -257,6 +267,7 @@ def rasterize(
     q_safe = jnp.where(mask, q, 1.0)
     bary = jnp.where(mask[..., None], lk * inv_w / q_safe[..., None], 0.0)
     depth = jnp.where(mask, zq / q_safe, jnp.inf)
+    face, bary, depth = lax.optimization_barrier((face, bary, depth))  # keep gathers unfused
     return Fragments(face=face, bary=bary, depth=depth)
 
 

@@ -36,7 +36,7 @@ import equinox as eqx
 import jax
 import jax.numpy as jnp
 import numpy as np
-from jax import Array
+from jax import Array, lax
 
 from .._frame import dot, world_to_local
 from .._safe import safe_normalize, safe_sqrt
@@ -151,6 +151,9 @@ def _phong(model, mesh, scene, size, dtype):
     mask = frags.mask[..., None]
     n = jnp.where(mask, n, jnp.array([0.0, 0.0, 1.0], dtype))  # background: any unit vector
     p = interpolate(frags, mesh.faces, mesh.vertices)
+    # Materialise the per-pixel geometry once: otherwise XLA fuses the gathers into
+    # every use inside the BRDF and recomputes them (measured 2-3x slower on CPU).
+    n, p = lax.optimization_barrier((n, p))
     out = surface_radiance(model, p, n, scene.camera.view_dir(p), scene)
     return jnp.where(mask, out, 0.0)
 

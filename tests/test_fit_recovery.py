@@ -1,0 +1,124 @@
+"""The fitter recovers known parameters from noise-free synthetic tables."""
+
+import numpy as np
+import pytest
+from _fit_cases import max_rel_error, measure, ngan
+from helpers import assert_allclose
+
+import brdffit
+
+# Noise-free data and float64: the optimum is the truth; 1e-6 leaves room for the
+# termination tolerance (rtol 1e-10 on the scaled residual) on ill-conditioned m/eta.
+RTOL = 1e-6
+
+
+@pytest.mark.parametrize("name", ["alumina-oxide", "blue-acrylic", "black-soft-plastic"])
+def test_cook_torrance_recovers_ngan_materials(name):
+    truth = ngan(name)  # alumina-oxide has m = 0.0076, black-soft-plastic m = 0.325
+    res = brdffit.fit(measure(truth), multistart=1)
+    assert res.converged, res.message
+    assert max_rel_error(res, truth) < RTOL
+    assert res.n_samples > 500 and res.max_theta == 80.0
+
+
+@pytest.mark.parametrize(
+    "model",
+    [
+        brdffit.Lambert(kd=[0.2, 0.5, 0.05]),
+        brdffit.Phong(kd=[0.1, 0.2, 0.3], ks=[0.3, 0.2, 0.4], shininess=60.0),
+        brdffit.BlinnPhong(kd=[0.1, 0.2, 0.3], ks=[0.3, 0.2, 0.4], shininess=300.0),
+    ],
+    ids=lambda m: m.name,
+)
+def test_other_models_recover(model):
+    res = brdffit.fit(measure(model), model.name, multistart=1)
+    assert res.converged, res.message
+    assert max_rel_error(res, model) < RTOL
+
+
+@pytest.mark.parametrize("solver", ["gauss-newton", "dogleg"])
+def test_each_solver_recovers(solver):
+    truth = ngan("blue-acrylic")
+    res = brdffit.fit(measure(truth), solver=solver, multistart=1)
+    assert res.converged, res.message
+    assert res.solver == solver
+    assert max_rel_error(res, truth) < RTOL
+
+
+@pytest.mark.parametrize("metric", ["l2", "log", "cube-root"])
+def test_each_metric_recovers(metric):
+    truth = ngan("blue-acrylic")
+    res = brdffit.fit(measure(truth), metric=metric, multistart=1)
+    assert res.converged, res.message
+    assert res.metric == metric
+    assert max_rel_error(res, truth) < RTOL
+
+
+def test_multistart_keeps_the_best_start():
+    truth = ngan("alumina-oxide")
+    res = brdffit.fit(measure(truth), multistart=3)
+    assert res.start_costs.shape == (3,)
+    assert res.cost <= np.min(res.start_costs) * (1 + 1e-9)
+    assert max_rel_error(res, truth) < RTOL
+
+
+def test_fixed_parameter_is_held_at_init():
+    truth = ngan("blue-acrylic")
+    m_wrong = 0.02  # held away from the truth (0.0137): the others must compensate
+    res = brdffit.fit(measure(truth), init={"m": m_wrong}, fixed=("m",), multistart=1)
+    assert float(res.params["m"]) == m_wrong
+    assert float(res.stderr["m"]) == 0.0
+    assert res.converged
+    assert max_rel_error(res, truth) > 1e-2  # the table cannot be fitted exactly with m fixed
+
+
+def test_model_object_gives_options_and_start():
+    truth = brdffit.ngan2005(fresnel="schlick")["blue-acrylic"]
+    start = brdffit.CookTorrance(kd=0.05, ks=0.05, m=0.02, eta=1.8, fresnel="schlick")
+    res = brdffit.fit(measure(truth), start, multistart=1)
+    assert res.options["fresnel"] == "schlick"
+    assert res.model.fresnel == "schlick"
+    assert max_rel_error(res, truth) < RTOL
+
+
+def test_coupled_constraint_is_respected():
+    truth = brdffit.CookTorrance.coupled(ks=[0.3, 0.5, 0.7], m=0.15, eta=1.6)
+    res = brdffit.fit(measure(truth), coupled=True, multistart=1)
+    assert res.converged, res.message
+    ks, eta = res.params["ks"], res.params["eta"]
+    f0 = ((eta - 1) / (eta + 1)) ** 2
+    assert_allclose(res.params["kd"], (1 - ks) * f0, rtol=1e-12)  # kd + ks = 1 weights
+    assert np.all((ks > 0) & (ks < 1))
+    assert max_rel_error(res, truth) < RTOL
+
+
+def test_eta_per_channel():
+    truth = brdffit.CookTorrance(kd=[0.1, 0.2, 0.05], ks=0.8, m=0.1, eta=[1.3, 1.6, 2.4])
+    res = brdffit.fit(measure(truth), eta_per_channel=True, multistart=1)
+    assert res.params["eta"].shape == (3,)
+    assert max_rel_error(res, truth) < RTOL
+
+
+def test_constraints_hold_without_clipping():
+    # a nearly index-matched, very smooth surface: eta close to 1 and m small
+    truth = brdffit.CookTorrance(kd=[0.3, 0.3, 0.3], ks=2.0, m=0.01, eta=1.05)
+    res = brdffit.fit(measure(truth), multistart=1)
+    assert float(res.params["m"]) > 0 and float(res.params["eta"]) > 1
+    assert np.all(res.params["kd"] > 0) and np.all(res.params["ks"] > 0)
+    assert max_rel_error(res, truth) < RTOL  # an interior value, recovered exactly: not clipped
+
+
+def test_single_channel_table_fits_a_single_channel_model():
+    truth = brdffit.CookTorrance(kd=0.1, ks=0.5, m=0.1, eta=1.5)
+    res = brdffit.fit(measure(truth), multistart=1)
+    assert res.params["kd"].shape == (1,)
+    assert max_rel_error(res, truth) < RTOL
+
+
+def test_result_model_reproduces_the_data():
+    truth = ngan("blue-acrylic")
+    s = measure(truth)
+    res = brdffit.fit(s, multistart=1)
+    f = np.asarray(res.model(s.wi, s.wo))
+    assert_allclose(f, np.asarray(s.values), rtol=1e-6, atol=1e-9)  # noise-free: near-exact
+    assert np.all(res.rmse < 1e-6)
