@@ -200,8 +200,15 @@ def write_results(rows, fusion_info, agreement, loads) -> None:
         lines.append(f"- {name}: {total} fusions, {per_pair} over the pairs ({kinds})")
     lines += [
         "",
-        "The other fusion is a scalar (`log(pi m^2)`). The kernel reads `wi` and `wo` as",
-        "separate x, y, z components (structure of arrays); no `(N, 3)` reduction is formed.",
+        "The loops over the pairs are: the horizon mask, `|wi + wo|`, the channel-independent",
+        "specular factor `D G / (4 cos_i cos_o)`, and the per-channel Fresnel and sum that",
+        "writes the `(N, 3)` output (one concatenate fusion); the remaining fusion is a scalar",
+        "(`log(pi m^2)`). The kernel reads `wi` and `wo` as separate x, y, z components",
+        "(structure of arrays) and forms no `(N, 3)` reduction. Evaluating the channels as",
+        "`(N,)` arrays stacked last, instead of broadcasting `(N, 1)` against `(C,)`, made the",
+        "float32 kernel 2-4x faster in side-by-side runs on this machine (1e6 pairs: 37 ms vs",
+        "9 ms, and 11.5 ms vs 5.1 ms in a second run; the earlier form compiled to 3 loops but",
+        "the last one, over the interleaved `(N, 3)` layout, did not vectorise well).",
         "",
         "Caveat: the machine is shared; other processes ran during the measurement (see the",
         "load average above), so absolute times are noisy. The ratios come from one run in",

@@ -46,6 +46,29 @@ from .io import (
     spectral_to_rgb as spectral_to_rgb,
     write_merl as write_merl,
 )
+from .render import (
+    AmbientLight as AmbientLight,
+    DirectionalLight as DirectionalLight,
+    Mesh as Mesh,
+    OrthographicCamera as OrthographicCamera,
+    PerspectiveCamera as PerspectiveCamera,
+    PointLight as PointLight,
+    Scene as Scene,
+    comparison_sheet as comparison_sheet,
+    default_scene as default_scene,
+    exact as exact,
+    flat_shading as flat_shading,
+    gouraud_shading as gouraud_shading,
+    icosphere as icosphere,
+    load_obj as load_obj,
+    newell_normal as newell_normal,
+    phong_shading as phong_shading,
+    read_exr as read_exr,
+    render as render,
+    uv_sphere as uv_sphere,
+    write_exr as write_exr,
+    write_png as write_png,
+)
 
 try:
     __version__ = version("brdffit")

@@ -28,7 +28,7 @@ import optimistix as optx
 from .._models import AbstractBRDF
 from .._samples import Samples
 from ._init import starts
-from ._metrics import check_metric
+from ._metrics import METRICS, check_metric
 from ._parameters import ModelSpec, model_options, model_values
 from ._result import FitResult
 from ._solve import SolveConfig, check_solver, compiled_guess, compiled_solve, data_scale
@@ -42,6 +42,7 @@ class Problem:
     """One validated fit problem, ready for the compiled solve (host arrays)."""
 
     config: SolveConfig
+    metric: str
     init: dict  # user-supplied physical starting values (may be partial)
     fixed: tuple[str, ...]
     multistart: int
@@ -202,7 +203,7 @@ def prepare(
 
     dtype = _resolve_dtype(dtype, np.asarray(samples.values))
     rtol, atol = _tolerances(dtype)
-    config = SolveConfig(spec, free, metric, solver, int(max_steps), rtol, atol)
+    config = SolveConfig(spec, free, solver, int(max_steps), rtol, atol)
     data = {
         "wi": wi.astype(dtype),
         "wo": wo.astype(dtype),
@@ -211,6 +212,7 @@ def prepare(
     }
     return Problem(
         config=config,
+        metric=metric,
         init=start,
         fixed=fixed,
         multistart=int(multistart),
@@ -225,8 +227,9 @@ def prepare(
 
 def with_scale(problem: Problem, data: dict) -> dict:
     """Add the residual scale (see :func:`data_scale`) to a data dict."""
-    scale = data_scale(problem.config.metric, data["values"], data["wi"][:, 2], data["weight"])
-    return {**data, "scale": jnp.asarray(scale, problem.dtype)}
+    scale = data_scale(problem.metric, data["values"], data["wi"][:, 2], data["weight"])
+    metric = jnp.asarray(METRICS.index(problem.metric), jnp.int32)
+    return {**data, "scale": jnp.asarray(scale, problem.dtype), "metric": metric}
 
 
 def start_points(problem: Problem, guessed: dict) -> tuple[dict, dict]:
@@ -242,7 +245,8 @@ def start_points(problem: Problem, guessed: dict) -> tuple[dict, dict]:
         kind = spec.param(name).kind
         try:
             if name in problem.fixed:
-                fixed[name] = to_unconstrained(kind, phys[name]).astype(problem.dtype)
+                to_unconstrained(kind, phys[name])  # range check only
+                fixed[name] = phys[name].astype(problem.dtype)  # held exactly, in physical units
             else:
                 y0s[name] = np.stack([to_unconstrained(kind, p[name]) for p in points]).astype(
                     problem.dtype
@@ -274,7 +278,7 @@ def make_result(problem: Problem, out: dict, seconds: float) -> FitResult:
         stderr=sandwich if problem.covariance == "sandwich" else classic,
         rmse=np.asarray(out["rmse"], np.float64),
         rmse_metric=np.asarray(out["rmse_metric"], np.float64),
-        metric=problem.config.metric,
+        metric=problem.metric,
         converged=converged,
         message=message,
         iterations=int(out["steps"]),

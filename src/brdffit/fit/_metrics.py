@@ -20,6 +20,7 @@ gradient stays finite at 0.
 
 from __future__ import annotations
 
+import jax
 import jax.numpy as jnp
 from jax import Array
 from jax.typing import ArrayLike
@@ -91,6 +92,18 @@ def residual(
     if weight is not None:
         r = r * jnp.asarray(weight)[..., None]
     return r
+
+
+def residual_switch(index, f, f_ref, cos_i, weight) -> Array:
+    """:func:`residual` with the metric chosen at run time by ``index`` into :data:`METRICS`.
+
+    Under ``jit`` all metrics are compiled into one program and only the chosen
+    one runs, so changing the metric does not recompile the solve.
+    """
+    branches = [
+        lambda a, b, c, w, m=m: residual(m, a, b, c, w) for m in METRICS
+    ]
+    return jax.lax.switch(index, branches, f, f_ref, cos_i, weight)
 
 
 def transform_data(metric: str, f_ref: ArrayLike, cos_i: ArrayLike) -> Array:

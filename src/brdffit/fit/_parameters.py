@@ -124,9 +124,13 @@ class ModelSpec:
         return dict(self.options)
 
     # -- mapping ---------------------------------------------------------------
-    def physical(self, u: dict) -> dict:
-        """Unconstrained coordinates -> physical parameters (all reported names)."""
-        out = {p.name: to_physical(p.kind, u[p.name]) for p in self.params}
+    def physical(self, u: dict, fixed: dict | None = None) -> dict:
+        """Unconstrained ``u`` (free names) and physical ``fixed`` -> all reported parameters."""
+        fixed = fixed or {}
+        out = {
+            p.name: fixed[p.name] if p.name in fixed else to_physical(p.kind, u[p.name])
+            for p in self.params
+        }
         if self.coupled:
             out["kd"] = self.build(out).kd
         return out

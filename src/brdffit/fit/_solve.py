@@ -18,7 +18,7 @@ import optimistix as optx
 from jax.flatten_util import ravel_pytree
 
 from ._init import guess
-from ._metrics import residual, transform_data
+from ._metrics import residual_switch, transform_data
 from ._parameters import ModelSpec
 from ._uncertainty import covariances
 
@@ -42,7 +42,6 @@ class SolveConfig:
 
     spec: ModelSpec
     free: tuple[str, ...]
-    metric: str
     solver: str
     max_steps: int
     rtol: float
@@ -55,9 +54,9 @@ def _residual_fn(config: SolveConfig):
 
     def fn(y, args):
         fixed, data = args
-        model = spec.build(spec.physical({**y, **fixed}))
+        model = spec.build(spec.physical(y, fixed))
         f = model(data["wi"], data["wo"])
-        r = residual(config.metric, f, data["values"], data["wi"][:, 2], data["weight"])
+        r = residual_switch(data["metric"], f, data["values"], data["wi"][:, 2], data["weight"])
         return r / data["scale"]
 
     return fn
@@ -106,9 +105,9 @@ def _solve_one(config: SolveConfig, y0s: dict, fixed: dict, data: dict) -> dict:
         return fn(unravel(v), (fixed, data)).reshape(-1)
 
     def phys_flat(v):
-        return ravel_pytree(config.spec.physical({**unravel(v), **fixed}))[0]
+        return ravel_pytree(config.spec.physical(unravel(v), fixed))[0]
 
-    phys = config.spec.physical({**y, **fixed})
+    phys = config.spec.physical(y, fixed)
     _, unravel_phys = ravel_pytree(phys)
     n_res = jnp.sum(data["weight"] > 0) * data["values"].shape[1]
     cov_s, cov_c = covariances(
@@ -121,7 +120,7 @@ def _solve_one(config: SolveConfig, y0s: dict, fixed: dict, data: dict) -> dict:
     used = (data["weight"] > 0)[:, None]
     count = jnp.maximum(jnp.sum(used), 1)
     rmse = jnp.sqrt(jnp.sum(jnp.where(used, (f - data["values"]) ** 2, 0.0), 0) / count)
-    r = residual(config.metric, f, data["values"], data["wi"][:, 2], data["weight"])
+    r = residual_switch(data["metric"], f, data["values"], data["wi"][:, 2], data["weight"])
     rmse_metric = jnp.sqrt(jnp.sum(jnp.where(used, r * r, 0.0), 0) / count)
     return {
         "phys": phys,
