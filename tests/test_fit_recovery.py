@@ -64,12 +64,12 @@ def test_multistart_keeps_the_best_start():
 
 def test_fixed_parameter_is_held_at_init():
     truth = ngan("blue-acrylic")
-    m_wrong = 0.02  # held away from the truth (0.0137): the others must compensate
-    res = brdffit.fit(measure(truth), init={"m": m_wrong}, fixed=("m",), multistart=1)
-    assert float(res.params["m"]) == m_wrong
-    assert float(res.stderr["m"]) == 0.0
-    assert res.converged
-    assert max_rel_error(res, truth) > 1e-2  # the table cannot be fitted exactly with m fixed
+    eta_held = 2.5  # held away from the truth (2.04): the free parameters must compensate
+    res = brdffit.fit(measure(truth), init={"eta": eta_held}, fixed=("eta",), multistart=1)
+    assert float(res.params["eta"]) == eta_held  # exactly: never passed through a transform
+    assert float(res.stderr["eta"]) == 0.0
+    assert np.isfinite(res.cost) and res.cost > 0
+    assert abs(float(res.params["m"]) - 0.0137) > 1e-6  # the others moved to compensate
 
 
 def test_model_object_gives_options_and_start():

@@ -1,11 +1,183 @@
-"""Placeholder for 'brdffit fit' while it is being built; replaced by its issue's work."""
+"""Fit an analytic BRDF to measured tables and write the parameters as JSON.
 
-HELP = "(being built)"
+Each TABLE is read with brdffit.load (.csv, .binary, .brdf, .npz). Only samples
+with theta_i and theta_o at or below --max-theta (default 80 degrees) are fitted.
+With one table the result goes to --out (default <stem>.fit.json); with several,
+all are fitted in one batched solve and written to --out-dir DIR/<stem>.json
+together with DIR/summary.csv. A table of parameters ± standard errors (sandwich
+covariance), the RMSE per channel in sr^-1, convergence and time is printed.
+
+examples:
+  brdffit fit acrylic.csv --model cook-torrance --out acrylic.json
+  brdffit fit cayman.brdf --model cook-torrance --coupled --require-converged
+  brdffit fit gold.csv --fresnel schlick --fixed eta=1.5 --metric log
+  brdffit fit a.csv b.csv c.csv --out-dir fits/
+
+exit status: 0 on success; 1 on bad input (message on stderr); 3 when
+--require-converged is given and a fit did not converge. Fits run in float64
+(--float32 for speed). Compiled solves are cached on disk (BRDFFIT_CACHE_DIR), so
+a second run with tables of the same size does not compile again.
+"""
+
+from __future__ import annotations
+
+import argparse
+import csv
+import io
+import os
+import sys
+import tempfile
+
+HELP = "fit an analytic BRDF model to measured tables (JSON out)"
+
+_MODELS = ("lambert", "phong", "blinn-phong", "cook-torrance")
+_METRICS = ("l2", "cosine-weighted", "log", "cube-root")
+_SOLVERS = ("levenberg-marquardt", "gauss-newton", "dogleg")
 
 
-def add_arguments(parser) -> None:
-    pass
+def _assignment(text: str) -> tuple[str, list[float]]:
+    name, sep, value = text.partition("=")
+    if not sep or not name:
+        raise argparse.ArgumentTypeError(f"expected NAME=VALUE[,VALUE...], got {text!r}")
+    try:
+        return name.strip(), [float(v) for v in value.split(",")]
+    except ValueError:
+        raise argparse.ArgumentTypeError(f"not a number in {text!r}") from None
+
+
+def add_arguments(parser: argparse.ArgumentParser) -> None:
+    parser.add_argument("tables", nargs="+", metavar="TABLE", help="measured table(s)")
+    parser.add_argument("--model", choices=_MODELS, default="cook-torrance")
+    parser.add_argument("--metric", choices=_METRICS, default="cosine-weighted")
+    parser.add_argument("--solver", choices=_SOLVERS, default="levenberg-marquardt")
+    parser.add_argument("--coupled", action="store_true", help="kd = (1 - ks) F0 (lecture form)")
+    parser.add_argument("--eta-per-channel", action="store_true", help="one eta per channel")
+    parser.add_argument("--fresnel", choices=("dielectric", "schlick"), default=None)
+    parser.add_argument("--distribution", choices=("beckmann", "phong"), default=None)
+    parser.add_argument(
+        "--fixed",
+        type=_assignment,
+        action="append",
+        default=[],
+        metavar="NAME=VALUE",
+        help="hold a parameter at a value (repeatable; per channel: kd=0.1,0.2,0.3)",
+    )
+    parser.add_argument(
+        "--init",
+        type=_assignment,
+        action="append",
+        default=[],
+        metavar="NAME=VALUE",
+        help="starting value of a parameter (repeatable)",
+    )
+    parser.add_argument("--multistart", type=int, default=8, help="starting points (default 8)")
+    parser.add_argument("--max-steps", type=int, default=256)
+    parser.add_argument("--max-theta", type=float, default=80.0, help="fit domain, degrees")
+    parser.add_argument("--covariance", choices=("sandwich", "classic"), default="sandwich")
+    parser.add_argument("--float32", action="store_true", help="compute in float32")
+    parser.add_argument("--out", "-o", default=None, help="JSON file (one table)")
+    parser.add_argument("--out-dir", default=None, help="folder for several tables")
+    parser.add_argument(
+        "--require-converged",
+        action="store_true",
+        help="exit with status 3 if a fit did not converge",
+    )
+
+
+def _write_text(path: str, text: str) -> None:
+    folder = os.path.dirname(os.path.abspath(path))
+    fd, tmp = tempfile.mkstemp(dir=folder, prefix=".tmp-")
+    try:
+        with os.fdopen(fd, "w", newline="") as fh:
+            fh.write(text)
+        os.replace(tmp, path)
+    except BaseException:
+        if os.path.exists(tmp):
+            os.unlink(tmp)
+        raise
+
+
+def _stem(path: str) -> str:
+    return os.path.splitext(os.path.basename(path))[0]
+
+
+def _summary_csv(paths, results) -> str:
+    names = list(results[0].params)
+    buf = io.StringIO()
+    w = csv.writer(buf)
+    header = ["table", "model", "converged", "rmse_mean", "n_samples", "iterations", "seconds"]
+    cols = []
+    for n in names:
+        size = int(results[0].params[n].size)
+        cols += [(n, i) for i in range(size)] if size > 1 else [(n, None)]
+    header += [f"{n}_{i}" if i is not None else n for n, i in cols]
+    header += [f"stderr_{n}_{i}" if i is not None else f"stderr_{n}" for n, i in cols]
+    w.writerow(header)
+    for p, r in zip(paths, results, strict=True):
+        row = [p, r.model_name, r.converged, f"{float(r.rmse.mean()):.9g}", r.n_samples]
+        row += [r.iterations, f"{r.seconds:.4f}"]
+        for src in (r.params, r.stderr):
+            for n, i in cols:
+                v = src[n].reshape(-1)
+                row.append(f"{float(v[0 if i is None else i]):.12g}")
+        w.writerow(row)
+    return buf.getvalue()
 
 
 def run(args) -> int:
-    raise ValueError("'brdffit fit' is not built yet")
+    import jax
+
+    if not args.float32:
+        jax.config.update("jax_enable_x64", True)
+    import numpy as np
+
+    import brdffit
+
+    if len(args.tables) > 1 and args.out is not None:
+        raise ValueError("--out takes one table; with several tables use --out-dir DIR")
+    if len(args.tables) > 1 and args.out_dir is None:
+        raise ValueError(f"{len(args.tables)} tables need --out-dir DIR")
+    fixed = dict(args.fixed)
+    init = {k: np.asarray(v if len(v) > 1 else v[0]) for k, v in (args.init + args.fixed)}
+    options = {
+        k: v for k, v in (("fresnel", args.fresnel), ("distribution", args.distribution)) if v
+    }
+    kwargs = dict(
+        metric=args.metric,
+        solver=args.solver,
+        init=init or None,
+        fixed=tuple(fixed),
+        coupled=args.coupled,
+        eta_per_channel=args.eta_per_channel,
+        multistart=args.multistart,
+        dtype=np.float32 if args.float32 else np.float64,
+        max_steps=args.max_steps,
+        max_theta=args.max_theta,
+        covariance=args.covariance,
+        model_options=options or None,
+    )
+    tables = [brdffit.load(p) for p in args.tables]
+    if len(tables) == 1:
+        results = [brdffit.fit(tables[0], args.model, **kwargs)]
+        outs = [args.out or f"{_stem(args.tables[0])}.fit.json"]
+    else:
+        os.makedirs(args.out_dir, exist_ok=True)
+        results = brdffit.fit_many(tables, args.model, **kwargs)
+        outs = [os.path.join(args.out_dir, f"{_stem(p)}.json") for p in args.tables]
+    for path, res, out in zip(args.tables, results, outs, strict=True):
+        res.to_json(out)
+        print(f"{path}  ->  {out}")
+        print(res.summary())
+    if len(tables) > 1:
+        summary = os.path.join(args.out_dir, "summary.csv")
+        _write_text(summary, _summary_csv(args.tables, results))
+        print(f"summary: {summary}")
+    bad = [p for p, r in zip(args.tables, results, strict=True) if not r.converged]
+    if bad and args.require_converged:
+        print(
+            f"brdffit fit: error: did not converge: {', '.join(bad)} "
+            f"({results[[r.converged for r in results].index(False)].message})",
+            file=sys.stderr,
+        )
+        return 3
+    return 0

@@ -185,16 +185,16 @@ def prepare(
         weight = np.ones(len(values))
     wi, wo, values, weight = wi[keep], wo[keep], values[keep], weight[keep]
     used = weight > 0
-    if np.all(values[used] == 0):
-        raise ValueError(
-            "`fit(samples)`: every value in the fit domain is zero; there is nothing to fit."
-        )
     n_used = int(used.sum())
     n_free = sum(int(np.prod(spec.shape(n))) for n in free)
     if n_used < n_free:
         raise ValueError(
             f"`fit(samples)`: {n_used} valid samples with theta_i, theta_o <= {max_theta:g}° "
             f"(of {len(samples)}), fewer than the {n_free} free parameters."
+        )
+    if np.all(values[used] == 0):
+        raise ValueError(
+            "`fit(samples)`: every value in the fit domain is zero; there is nothing to fit."
         )
     if metric == "log":
         a = values * wi[:, 2:3]

@@ -111,7 +111,8 @@ def fit_many(
             with_scale(p, {k: jnp.asarray(v) for k, v in _pad(p.data, n_max).items()})
             for p in filled
         ]
-        data = jax.tree_util.tree_map(lambda *xs: jnp.stack(xs), *datas)
+        data = {k: jnp.stack([d[k] for d in datas]) for k in datas[0] if k != "metric"}
+        data["metric"] = datas[0]["metric"]  # one metric for all tables (unbatched)
         guessed = jax.device_get(guess_fn(data))
         y0s, fixed = [], []
         for i, p in enumerate(filled):

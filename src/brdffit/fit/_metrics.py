@@ -100,9 +100,7 @@ def residual_switch(index, f, f_ref, cos_i, weight) -> Array:
     Under ``jit`` all metrics are compiled into one program and only the chosen
     one runs, so changing the metric does not recompile the solve.
     """
-    branches = [
-        lambda a, b, c, w, m=m: residual(m, a, b, c, w) for m in METRICS
-    ]
+    branches = [lambda a, b, c, w, m=m: residual(m, a, b, c, w) for m in METRICS]
     return jax.lax.switch(index, branches, f, f_ref, cos_i, weight)
 
 

@@ -75,9 +75,7 @@ def _solve_one(config: SolveConfig, y0s: dict, fixed: dict, data: dict) -> dict:
     solver = SOLVERS[config.solver](rtol=config.rtol, atol=config.atol)
 
     def run(y0, steps):
-        sol = optx.least_squares(
-            fn, solver, y0, args=(fixed, data), max_steps=steps, throw=False
-        )
+        sol = optx.least_squares(fn, solver, y0, args=(fixed, data), max_steps=steps, throw=False)
         r = fn(sol.value, (fixed, data))
         return sol.value, sol.result, sol.stats["num_steps"], 0.5 * jnp.sum(r * r)
 
@@ -136,11 +134,16 @@ def _solve_one(config: SolveConfig, y0s: dict, fixed: dict, data: dict) -> dict:
     }
 
 
+#: Batch axes of the data dict in batched solves: the metric is shared by all tables
+#: (unbatched, so that only its branch of the metric switch runs).
+DATA_AXES = {"wi": 0, "wo": 0, "values": 0, "weight": 0, "scale": 0, "metric": None}
+
+
 @functools.cache
 def compiled_solve(config: SolveConfig, batched: bool):
     """The jitted solve for ``config``; ``batched`` adds a leading material axis."""
     fn = functools.partial(_solve_one, config)
-    return jax.jit(jax.vmap(fn) if batched else fn)
+    return jax.jit(jax.vmap(fn, in_axes=(0, 0, DATA_AXES)) if batched else fn)
 
 
 @functools.cache
@@ -150,7 +153,7 @@ def compiled_guess(spec: ModelSpec, batched: bool):
     def fn(data):
         return guess(spec, data["wi"], data["wo"], data["values"], data["weight"] > 0)
 
-    return jax.jit(jax.vmap(fn) if batched else fn)
+    return jax.jit(jax.vmap(fn, in_axes=(DATA_AXES,)) if batched else fn)
 
 
 def data_scale(metric: str, values, cos_i, weight):

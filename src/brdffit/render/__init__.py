@@ -3,10 +3,15 @@
 Public names are re-exported from :mod:`brdffit`; see ``notes/README_render.md``.
 """
 
-from ._camera import OrthographicCamera as OrthographicCamera, PerspectiveCamera as PerspectiveCamera
+from ._camera import (
+    OrthographicCamera as OrthographicCamera,
+    PerspectiveCamera as PerspectiveCamera,
+)
 from ._image import (
     comparison_sheet as comparison_sheet,
     read_exr as read_exr,
+    relative_error as relative_error,
+    to_srgb8 as to_srgb8,
     write_exr as write_exr,
     write_png as write_png,
 )

@@ -21,7 +21,9 @@ def _as_rgb(image, api: str) -> np.ndarray:
     if img.ndim == 2:
         img = img[..., None]
     if img.ndim != 3 or img.shape[-1] not in (1, 3) or img.shape[0] == 0 or img.shape[1] == 0:
-        raise ValueError(f"`{api}(image)` must have shape (H, W, 3), (H, W, 1) or (H, W), got {img.shape}.")
+        raise ValueError(
+            f"`{api}(image)` must have shape (H, W, 3), (H, W, 1) or (H, W), got {img.shape}."
+        )
     if img.shape[-1] == 1:
         img = np.repeat(img, 3, axis=-1)
     return img
@@ -134,7 +136,11 @@ def comparison_sheet(
     rel = relative_error(measured, fitted)
     lit = np.isfinite(rel)
     vals = rel[lit]
-    vmax = max_error if max_error is not None else (float(np.percentile(vals, 99)) if vals.size else 1.0)
+    vmax = (
+        max_error
+        if max_error is not None
+        else (float(np.percentile(vals, 99)) if vals.size else 1.0)
+    )
     vmax = max(vmax, 1e-6)
     fig = Figure(figsize=(12, 4.2), dpi=100)
     axes = fig.subplots(1, 3)
@@ -151,4 +157,8 @@ def comparison_sheet(
         fig.suptitle(suptitle)
     _atomic(path, ".png", lambda tmp: fig.savefig(tmp, format="png", bbox_inches="tight"))
     rms = float(np.sqrt(np.mean(vals**2))) if vals.size else 0.0
-    return {"path": os.fspath(path), "rel_rms": rms, "rel_max": float(vals.max()) if vals.size else 0.0}
+    return {
+        "path": os.fspath(path),
+        "rel_rms": rms,
+        "rel_max": float(vals.max()) if vals.size else 0.0,
+    }

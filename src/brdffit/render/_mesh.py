@@ -113,7 +113,9 @@ def vertex_normals(vertices, faces) -> np.ndarray:
 def _check_mesh(vertices: np.ndarray, faces: np.ndarray, where: str) -> None:
     """Raise ``ValueError`` for NaN vertices, bad indices or degenerate faces."""
     if vertices.ndim != 2 or vertices.shape[1] != 3 or len(vertices) == 0:
-        raise ValueError(f"{where}: `vertices` must have shape (V, 3), V > 0, got {vertices.shape}.")
+        raise ValueError(
+            f"{where}: `vertices` must have shape (V, 3), V > 0, got {vertices.shape}."
+        )
     if faces.ndim != 2 or faces.shape[1] != 3 or len(faces) == 0:
         raise ValueError(f"{where}: `faces` must have shape (F, 3), F > 0, got {faces.shape}.")
     bad_v = np.flatnonzero(~np.all(np.isfinite(vertices), axis=1))
@@ -185,7 +187,9 @@ def _sphere_args(center, radius, where):
 
 def _finish_sphere(unit_p, faces, center, radius, normals, where, dtype) -> Mesh:
     if normals not in ("analytic", "average"):
-        raise ValueError(f"`{where}(normals=...)` must be 'analytic' or 'average', got {normals!r}.")
+        raise ValueError(
+            f"`{where}(normals=...)` must be 'analytic' or 'average', got {normals!r}."
+        )
     p = center + radius * unit_p
     n = unit_p if normals == "analytic" else None  # n = (p - c)/r for a sphere
     sphere = (tuple(float(x) for x in center), radius)
@@ -208,7 +212,9 @@ def uv_sphere(
     adjacent face normals, the default) or ``"analytic"`` (``n = (p - c)/r``).
     """
     if int(tessellation) != tessellation or tessellation < 2:
-        raise ValueError(f"`uv_sphere(tessellation)` must be an integer >= 2, got {tessellation!r}.")
+        raise ValueError(
+            f"`uv_sphere(tessellation)` must be an integer >= 2, got {tessellation!r}."
+        )
     c, r = _sphere_args(center, radius, "uv_sphere")
     k = int(tessellation)
     seg = 2 * k
@@ -244,12 +250,14 @@ def icosphere(
     normals: str = "average",
     dtype=None,
 ) -> Mesh:
-    """An icosahedron subdivided ``tessellation`` times (each triangle into 4), projected onto the sphere.
+    """An icosahedron subdivided ``tessellation`` times (each face into 4), on the sphere.
 
     ``20 * 4**tessellation`` faces. ``normals`` as in :func:`uv_sphere`.
     """
     if int(tessellation) != tessellation or tessellation < 0:
-        raise ValueError(f"`icosphere(tessellation)` must be an integer >= 0, got {tessellation!r}.")
+        raise ValueError(
+            f"`icosphere(tessellation)` must be an integer >= 0, got {tessellation!r}."
+        )
     c, r = _sphere_args(center, radius, "icosphere")
     t = (1.0 + np.sqrt(5.0)) / 2.0
     verts = [

@@ -11,8 +11,8 @@ For a triangle ``(v0, v1, v2)`` and a pixel centre ``p`` the edge function is
 
 and the screen-space barycentrics are ``l0 = E(v1, v2; p) / A``,
 ``l1 = E(v2, v0; p) / A``, ``l2 = E(v0, v1; p) / A`` with ``A = E(v0, v1; v2)``
-(twice the signed area). ``p`` is covered when all three are ``>= 0`` (edges are
-inclusive; the z-buffer breaks ties toward the lower face index). Attributes are
+(twice the signed area). ``p`` is covered when all three are ``>= -16 eps`` (edges
+are inclusive up to rounding; the z-buffer breaks ties toward the lower face index). Attributes are
 interpolated with the **perspective-correct** weights
 
 .. math:: b_k = \frac{l_k / w_k}{\sum_j l_j / w_j},
@@ -31,11 +31,14 @@ winning face are recomputed afterwards and differentiate normally.
 
 from __future__ import annotations
 
+import functools
 from typing import NamedTuple
 
 import jax
 import jax.numpy as jnp
 from jax import Array, lax
+
+from .._safe import eps
 
 __all__ = ["Fragments", "rasterize", "interpolate", "pixel_centers"]
 
@@ -105,6 +108,9 @@ def _visibility(xy, z, w, faces, size: int, tile: int, chunk: int, cull_backface
     """Winning face index per pixel, ``(size, size)`` int32, ``-1`` for background."""
     n_faces = faces.shape[0]
     dtype = xy.dtype
+    # Edges are inclusive up to a few rounding errors of the affine edge functions, so
+    # a pixel centre exactly on an edge is covered and shared edges leave no gaps.
+    tol = 16 * eps(dtype)
     coef, area2 = _coefficients(xy, z, w, faces)
     zf = z[faces]
     valid = (jnp.abs(area2) > _MIN_AREA2) & jnp.all(zf > 0, axis=1) & jnp.all(w[faces] > 0, axis=1)
@@ -186,7 +192,7 @@ def _visibility(xy, z, w, faces, size: int, tile: int, chunk: int, cull_backface
             l2 = _eval(c[:, None, :, 2], pxe, pye)
             q = _eval(c[:, None, :, 3], pxe, pye)
             zq = _eval(c[:, None, :, 4], pxe, pye)
-            inside = (l0 >= 0) & (l1 >= 0) & (l2 >= 0) & (q > 0)
+            inside = (l0 >= -tol) & (l1 >= -tol) & (l2 >= -tol) & (q > 0)
             depth = jnp.where(inside, zq / jnp.where(inside, q, 1.0), jnp.inf)  # (A, P, chunk)
             k = jnp.argmin(depth, axis=-1)
             dmin = jnp.take_along_axis(depth, k[..., None], axis=-1)[..., 0]
@@ -215,7 +221,9 @@ def _visibility(xy, z, w, faces, size: int, tile: int, chunk: int, cull_backface
         n_pass = (limit + chunk - 1) // chunk
         if level == 0:
             p, zbuf, fbuf = lax.while_loop(
-                lambda s, n=n_pass: s[0] < n, make_body(cum, tile_y, tile_x, px, py), (p, zbuf, fbuf)
+                lambda s, n=n_pass: s[0] < n,
+                make_body(cum, tile_y, tile_x, px, py),
+                (p, zbuf, fbuf),
             )
             continue
         sel = order[:n_sel]
@@ -226,6 +234,7 @@ def _visibility(xy, z, w, faces, size: int, tile: int, chunk: int, cull_backface
     return img[:size, :size]
 
 
+@functools.partial(jax.jit, static_argnames=("size", "tile", "chunk", "cull_backfaces"))
 def rasterize(
     xy: Array,
     z: Array,

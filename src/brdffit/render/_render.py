@@ -45,7 +45,7 @@ def render(
     scene: Scene | None = None,
     dtype=None,
 ):
-    """Render ``model`` on a mesh in the default (or given) scene; linear radiance ``(size, size, C)``.
+    """Render ``model`` on a mesh in the default (or given) scene; radiance ``(size, size, C)``.
 
     Args:
         model: any brdffit model (or a measured table called as ``model(wi, wo)``).

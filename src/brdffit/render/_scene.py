@@ -42,7 +42,9 @@ class Scene(eqx.Module):
                 f"got {self.lights!r}."
             )
         if self.ambient is not None and not isinstance(self.ambient, AmbientLight):
-            raise ValueError(f"`Scene(ambient)` must be an AmbientLight or None, got {self.ambient!r}.")
+            raise ValueError(
+                f"`Scene(ambient)` must be an AmbientLight or None, got {self.ambient!r}."
+            )
 
 
 def default_scene(light_dir=(1.0, 1.0, 2.0), irradiance=np.pi, ambient=None) -> Scene:

@@ -175,8 +175,10 @@ def _exact(model, sphere, scene, size, dtype):
     return jnp.where(hit[..., None], out, 0.0)
 
 
-def flat_shading(model, mesh: Mesh | None = None, scene: Scene | None = None, *, size=256, dtype=None):
-    """Flat shading: one Newell normal and one colour per face. Returns ``(size, size, C)`` radiance."""
+def flat_shading(
+    model, mesh: Mesh | None = None, scene: Scene | None = None, *, size=256, dtype=None
+):
+    """Flat shading: one Newell normal and one colour per face; radiance ``(size, size, C)``."""
     mesh, scene, size, dtype = _check("flat_shading", model, mesh, scene, size, dtype, True)
     return _flat(model, mesh, scene, size, dtype)
 
@@ -184,19 +186,21 @@ def flat_shading(model, mesh: Mesh | None = None, scene: Scene | None = None, *,
 def gouraud_shading(
     model, mesh: Mesh | None = None, scene: Scene | None = None, *, size=256, dtype=None
 ):
-    """Gouraud shading: colours at the vertices, interpolated. Returns ``(size, size, C)`` radiance."""
+    """Gouraud shading: colours at the vertices, interpolated; ``(size, size, C)``."""
     mesh, scene, size, dtype = _check("gouraud_shading", model, mesh, scene, size, dtype, True)
     return _gouraud(model, mesh, scene, size, dtype)
 
 
-def phong_shading(model, mesh: Mesh | None = None, scene: Scene | None = None, *, size=256, dtype=None):
+def phong_shading(
+    model, mesh: Mesh | None = None, scene: Scene | None = None, *, size=256, dtype=None
+):
     """Phong shading: normals interpolated and renormalised, BRDF per pixel. ``(size, size, C)``."""
     mesh, scene, size, dtype = _check("phong_shading", model, mesh, scene, size, dtype, True)
     return _phong(model, mesh, scene, size, dtype)
 
 
 def exact(model, mesh: Mesh | None = None, scene: Scene | None = None, *, size=256, dtype=None):
-    """The analytic sphere behind ``mesh`` (``mesh.sphere``), ray-cast per pixel. ``(size, size, C)``."""
+    """The analytic sphere behind ``mesh`` (``mesh.sphere``), ray-cast per pixel."""
     mesh, scene, size, dtype = _check("exact", model, mesh, scene, size, dtype, False)
     return _exact(model, mesh.sphere, scene, size, dtype)
 

@@ -1,0 +1,80 @@
+"""Bad input to the fitter: a clear ValueError naming the argument, one test each."""
+
+import numpy as np
+import pytest
+from _fit_cases import measure, ngan
+
+import brdffit
+
+
+@pytest.fixture(scope="module")
+def table():
+    return measure(ngan("blue-acrylic"))
+
+
+def test_fewer_valid_samples_than_parameters(table):
+    small = table.select(np.arange(5))  # 5 samples, 8 Cook-Torrance parameters
+    with pytest.raises(ValueError, match="fewer than the 8 free parameters"):
+        brdffit.fit(small)
+
+
+def test_samples_outside_the_fit_domain_do_not_count(table):
+    _, _, to, _ = table.angles(degrees=True)
+    grazing = table.select(np.nonzero(np.asarray(to) > 80.0)[0])
+    with pytest.raises(ValueError, match="0 valid samples"):
+        brdffit.fit(grazing)
+
+
+def test_all_zero_values(table):
+    with pytest.raises(ValueError, match="every value in the fit domain is zero"):
+        brdffit.fit(table.with_values(np.zeros_like(np.asarray(table.values))))
+
+
+def test_nan_in_values(table):
+    v = np.array(table.values)
+    v[7, 1] = np.nan
+    with pytest.raises(ValueError, match="NaN.*sample 7"):
+        brdffit.fit(table.with_values(v))
+
+
+def test_single_channel_where_the_model_needs_three(table):
+    one = table.with_values(np.asarray(table.values)[:, :1], channels=("y",))
+    with pytest.raises(ValueError, match="1 channel.*3 values"):
+        brdffit.fit(one, ngan("blue-acrylic"))
+
+
+@pytest.mark.parametrize(
+    "kwargs, match",
+    [
+        ({"metric": "l1"}, r"fit\(metric=...\)"),
+        ({"solver": "bfgs"}, r"fit\(solver=...\)"),
+        ({"fixed": ("roughness",), "init": {"m": 0.1}}, r"fit\(fixed=...\).*'roughness'"),
+        ({"fixed": ("m",)}, "init` gives none"),
+        ({"model": "ward"}, r"fit\(model=...\)"),
+        ({"init": {"alpha": 1.0}}, "unknown"),
+        ({"covariance": "hc3"}, "covariance"),
+        ({"model_options": {"fresnel": "conductor"}}, "fresnel"),
+        ({"coupled": True, "model": "phong"}, "coupled"),
+    ],
+)
+def test_unknown_names(table, kwargs, match):
+    kwargs = dict(kwargs)
+    model = kwargs.pop("model", "cook-torrance")
+    with pytest.raises(ValueError, match=match):
+        brdffit.fit(table, model, **kwargs)
+
+
+def test_log_metric_rejects_values_at_or_below_minus_one_over_cos(table):
+    v = np.array(table.values)
+    cos_i, cos_o = np.asarray(table.wi[:, 2]), np.asarray(table.wo[:, 2])
+    k = int(np.argmax((cos_i > 0.5) & (cos_o > 0.5)))  # a sample inside the fit domain
+    v[k, 0] = -2.0 / cos_i[k]  # f cos_i = -2
+    with pytest.raises(ValueError, match="f cos theta_i > -1"):
+        brdffit.fit(table.with_values(v), metric="log")
+
+
+def test_small_negative_values_are_accepted(table):
+    # measured tables hold small negatives around 0; every metric takes them
+    v = np.array(table.values)
+    v[::10] = -1e-4
+    assert np.isfinite(brdffit.fit(table.with_values(v), metric="cube-root", multistart=1).cost)

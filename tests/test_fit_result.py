@@ -1,0 +1,102 @@
+"""FitResult: JSON schema and round trip, convergence reporting, fit_many."""
+
+import json
+
+import pytest
+from _fit_cases import measure, ngan
+from helpers import assert_allclose
+
+import brdffit
+
+SCHEMA = {
+    "model",
+    "params",
+    "stderr",
+    "rmse",
+    "metric",
+    "converged",
+    "message",
+    "iterations",
+    "n_samples",
+    "seconds",
+    "brdffit_version",
+    "options",
+}
+
+
+@pytest.fixture(scope="module")
+def table():
+    return measure(ngan("blue-acrylic"))
+
+
+@pytest.fixture(scope="module")
+def result(table):
+    return brdffit.fit(table, multistart=1)
+
+
+def test_json_schema_keys(result, tmp_path):
+    path = tmp_path / "fit.json"
+    result.to_json(path)
+    d = json.loads(path.read_text())
+    assert set(d) == SCHEMA
+    assert set(d["params"]) == {"kd", "ks", "m", "eta"} == set(d["stderr"])
+    assert len(d["params"]["kd"]) == 3 and isinstance(d["params"]["m"], float)
+    assert d["model"] == "cook-torrance" and d["metric"] == "cosine-weighted"
+    assert d["options"]["max_theta"] == 80.0 and d["options"]["coupled"] is False
+    assert d["brdffit_version"] == brdffit.__version__
+
+
+def test_json_round_trip_rebuilds_the_model(result, table, tmp_path):
+    path = tmp_path / "fit.json"
+    result.to_json(path)
+    back = brdffit.FitResult.from_json(path)
+    for k in result.params:
+        assert_allclose(back.params[k], result.params[k], rtol=0)  # repr round-trips floats
+        assert_allclose(back.stderr[k], result.stderr[k], rtol=0)
+    assert back.converged == result.converged and back.n_samples == result.n_samples
+    f0, f1 = result.model(table.wi, table.wo), back.model(table.wi, table.wo)
+    assert_allclose(f1, f0, rtol=0)
+    assert back.model.fresnel == result.model.fresnel
+
+
+def test_phong_json_uses_shininess(table, tmp_path):
+    res = brdffit.fit(measure(brdffit.Phong(0.2, 0.3, 50.0)), "phong", multistart=1)
+    path = tmp_path / "phong.json"
+    res.to_json(path)
+    d = json.loads(path.read_text())
+    assert set(d["params"]) == {"kd", "ks", "shininess"}
+    assert isinstance(brdffit.FitResult.from_json(path).model, brdffit.Phong)
+
+
+def test_from_json_names_the_file_on_bad_content(tmp_path):
+    path = tmp_path / "bad.json"
+    path.write_text('{"model": "lambert",\n "params": }')
+    with pytest.raises(ValueError, match="bad.json: line 2"):
+        brdffit.FitResult.from_json(path)
+
+
+def test_non_convergence_is_reported_not_raised(table):
+    res = brdffit.fit(table, max_steps=1, multistart=1)
+    assert res.converged is False
+    assert "maximum number of steps" in res.message
+    with pytest.raises(RuntimeError, match="did not converge"):
+        brdffit.fit(table, max_steps=1, multistart=1, throw=True)
+
+
+def test_result_reports_rmse_both_units(result):
+    assert result.rmse.shape == (3,) and result.rmse_metric.shape == (3,)
+    assert result.iterations > 0 and result.seconds > 0
+    assert "±" in result.summary()
+
+
+def test_fit_many_agrees_with_fit(table):
+    others = [measure(ngan("alumina-oxide")), measure(ngan("black-soft-plastic"))]
+    tables = [table] + others
+    many = brdffit.fit_many(tables, multistart=1, chunk_size=2)  # 2 chunks: padding reused
+    assert len(many) == 3
+    for s, r in zip(tables, many, strict=True):
+        one = brdffit.fit(s, multistart=1)
+        for k in one.params:
+            # the batched solve runs the same steps; only summation order differs
+            assert_allclose(r.params[k], one.params[k], rtol=1e-6)
+        assert r.converged == one.converged

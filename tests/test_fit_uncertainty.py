@@ -1,0 +1,70 @@
+"""Standard errors: sandwich and classic against an independent finite-difference computation."""
+
+import numpy as np
+from _fit_cases import measure, ngan
+
+import brdffit
+
+
+def _numeric_stderr(res, table):
+    """Sandwich and classic stderr from a numpy central-difference Jacobian in physical units.
+
+    The residual is the cosine-weighted one, (f - f_ref) cos theta_i, over the fit domain.
+    """
+    wi, wo = np.asarray(table.wi), np.asarray(table.wo)
+    keep = (wi[:, 2] >= np.cos(np.deg2rad(80))) & (wo[:, 2] >= np.cos(np.deg2rad(80)))
+    wi, wo, ref = wi[keep], wo[keep], np.asarray(table.values)[keep]
+    names = list(res.params)
+    sizes = [res.params[n].size for n in names]
+    x0 = np.concatenate([np.atleast_1d(res.params[n]) for n in names])
+
+    def resid(x):
+        parts = np.split(x, np.cumsum(sizes)[:-1])
+        p = {n: (v if s > 1 else v[0]) for n, v, s in zip(names, parts, sizes, strict=True)}
+        f = np.asarray(brdffit.CookTorrance(**p)(wi, wo))
+        return ((f - ref) * wi[:, 2:3]).reshape(-1)
+
+    r = resid(x0)
+    jac = np.empty((r.size, x0.size))
+    for k in range(x0.size):
+        h = 1e-6 * abs(x0[k])
+        e = np.zeros_like(x0)
+        e[k] = h
+        jac[:, k] = (resid(x0 + e) - resid(x0 - e)) / (2 * h)
+    bread = np.linalg.inv(jac.T @ jac)
+    sandwich = bread @ (jac.T * r**2) @ jac @ bread
+    classic = bread * (r @ r) / (r.size - x0.size)
+    return np.sqrt(np.diag(sandwich)), np.sqrt(np.diag(classic)), names, sizes
+
+
+def _flat(d, names):
+    return np.concatenate([np.atleast_1d(d[n]) for n in names])
+
+
+def test_stderr_matches_finite_differences():
+    table = measure(ngan("blue-acrylic"), noise=0.02, seed=3)
+    res = brdffit.fit(table, multistart=1)
+    sandwich, classic, names, _ = _numeric_stderr(res, table)
+    # central differences with h = 1e-6 relative: about 1e-6 relative error in J;
+    # the stationarity of the solution is also only reached to the solver tolerance.
+    np.testing.assert_allclose(_flat(res.stderr_sandwich, names), sandwich, rtol=1e-3)
+    np.testing.assert_allclose(_flat(res.stderr_classic, names), classic, rtol=1e-3)
+    np.testing.assert_array_equal(_flat(res.stderr, names), _flat(res.stderr_sandwich, names))
+
+
+def test_sandwich_covers_the_truth_under_multiplicative_noise():
+    truth = ngan("blue-acrylic")
+    true = np.concatenate([np.atleast_1d(np.asarray(getattr(truth, n))) for n in res_names()])
+    tables = [measure(truth, noise=0.02, seed=s) for s in range(4)]
+    inside_s, inside_c = [], []
+    for r in brdffit.fit_many(tables, multistart=1, chunk_size=2):
+        err = np.abs(_flat(r.params, res_names()) - true)
+        inside_s += list(err <= 3 * _flat(r.stderr_sandwich, res_names()))
+        inside_c += list(err <= 3 * _flat(r.stderr_classic, res_names()))
+    # 32 parameters; a calibrated 3-sigma interval covers 99.7 %: allow a few misses
+    assert np.mean(inside_s) >= 0.85
+    assert np.mean(inside_s) >= np.mean(inside_c)  # the classic form is overconfident here
+
+
+def res_names():
+    return ["kd", "ks", "m", "eta"]
