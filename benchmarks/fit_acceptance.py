@@ -45,9 +45,7 @@ def truth(model) -> dict:
 
 
 def rel_errors(res, true) -> dict:
-    return {
-        k: np.abs(np.atleast_1d(res.params[k]) - true[k]) / np.abs(true[k]) for k in NAMES
-    }
+    return {k: np.abs(np.atleast_1d(res.params[k]) - true[k]) / np.abs(true[k]) for k in NAMES}
 
 
 def main() -> int:
@@ -68,12 +66,21 @@ def main() -> int:
     ]
     opts = {"fresnel": "schlick"}
     lines = ["# Fit acceptance (issue 4)", ""]
+
+    def flush():
+        tmp = args.out + ".tmp"
+        with open(tmp, "w") as fh:
+            fh.write("\n".join(lines) + "\n")
+        os.replace(tmp, args.out)
+
     lines += [
         f"Machine: `os.cpu_count()` = {os.cpu_count()} (shared with other jobs), "
         f"jax {jax.__version__}, float64, CPU.",
         f"Data: {len(names)} Ngan 2005 materials, Schlick Fresnel for synthesis and fit, "
         f"`data_synth.half_vector_dense({args.n}, seed=0)`; "
-        f"{clean[0].values.shape[0]} samples, of which those with theta_i, theta_o <= 80° are fitted.",
+        f"{clean[0].values.shape[0]} samples, of which those with theta_i, theta_o <= 80° "
+        "are fitted.",
+        f"Load average at start: {os.getloadavg()[0]:.1f} (other helpers' jobs share the 2 cores).",
         "",
     ]
 
@@ -116,11 +123,16 @@ def main() -> int:
         )
     lines.append("")
 
+    flush()
     # ---- batching ---------------------------------------------------------------------
     brdffit.fit_many(clean[: args.chunk], model_options=opts, chunk_size=args.chunk)  # warm-up
     t = time.perf_counter()
     many = brdffit.fit_many(clean, model_options=opts, chunk_size=args.chunk, progress=True)
     t_many = time.perf_counter() - t
+    t = time.perf_counter()
+    for s in clean:  # the one-at-a-time loop again, right after, for a like-for-like ratio
+        brdffit.fit(s, model_options=opts)
+    t_single2 = time.perf_counter() - t
     diff = 0.0
     for a, b in zip(singles, many, strict=True):
         for p in NAMES:
@@ -131,11 +143,14 @@ def main() -> int:
         "",
         f"- `fit_many` (chunks of {args.chunk}) vs one-at-a-time: largest relative parameter "
         f"difference **{diff:.1e}**.",
-        f"- wall time after compilation: one at a time {t_single:.1f} s, fit_many {t_many:.1f} s: "
-        f"**{t_single / t_many:.2f}x** faster.",
+        f"- wall time after compilation: one at a time {t_single:.1f} s (again right after "
+        f"fit_many: {t_single2:.1f} s), fit_many {t_many:.1f} s: ratio "
+        f"**{min(t_single, t_single2) / t_many:.2f}x** (one-at-a-time / fit_many, using the "
+        "faster of the two loop timings).",
         "",
     ]
 
+    flush()
     # ---- noise coverage -------------------------------------------------------------------
     t = time.perf_counter()
     fitted = brdffit.fit_many(noisy, model_options=opts, chunk_size=args.chunk, progress=True)
@@ -164,6 +179,7 @@ def main() -> int:
         "",
     ]
 
+    flush()
     # ---- cayman ---------------------------------------------------------------------------
     lines += ["## Real measurement: cayman.brdf", ""]
     if os.path.exists(CAYMAN):
@@ -193,12 +209,8 @@ def main() -> int:
         lines.append("cayman.brdf not found; skipped.")
     lines.append("")
 
-    text = "\n".join(lines) + "\n"
-    tmp = args.out + ".tmp"
-    with open(tmp, "w") as fh:
-        fh.write(text)
-    os.replace(tmp, args.out)
-    print(text)
+    flush()
+    print("\n".join(lines))
     return 0
 
 

@@ -80,3 +80,18 @@ def test_cli_bad_input(tmp_path, capsys, argv, words):
     argv = [str(tmp_path / a) if a.startswith(("o.", "x.")) else a for a in argv]
     assert main(argv) == 1
     assert words in capsys.readouterr().err
+
+
+def test_compare_merl_table_against_its_own_lambert_fit(tmp_path, capsys):
+    # A MERL file tabulating a Lambertian, compared with that Lambertian's fit JSON:
+    # the exact-mode renders agree, so the relative error is rounding only.
+    kd = [0.6, 0.4, 0.2]
+    merl = tmp_path / "lambert.binary"
+    bf.write_merl(bf.MerlTable.from_model(bf.Lambert(kd)).table, merl)
+    fit = _fit_json(tmp_path / "fit.json", "lambert", {"kd": kd})
+    sheet = tmp_path / "sheet.png"
+    assert main(["compare", str(merl), str(fit), "--size", "16", "--out", str(sheet)]) == 0
+    out = capsys.readouterr().out
+    rms = float(out.split("RMS ")[1].split(",")[0])
+    assert rms < 1e-6  # float32 images of the same values
+    assert sheet.read_bytes()[:4] == b"\x89PNG"

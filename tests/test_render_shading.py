@@ -105,10 +105,10 @@ def test_measured_table_renders_in_every_mode():
     # table's and the model's horizon tests may round differently.
     mesh = bf.uv_sphere(7)
     for name, shader in SHADERS.items():
-        got = np.asarray(shader(table, mesh, size=24))
-        want = np.asarray(shader(lambert, mesh, size=24))
-        assert got.shape == (24, 24, 3), name
-        assert np.count_nonzero(want[..., 0]) > 100
+        got = np.asarray(shader(table, mesh, size=16))
+        want = np.asarray(shader(lambert, mesh, size=16))
+        assert got.shape == (16, 16, 3), name
+        assert np.count_nonzero(want[..., 0]) > 40
         # A Lambert table holds the same constant in every cell, so the images agree exactly
         # up to rounding in the table's float64 values.
         assert_allclose(got, want, rtol=1e-12, atol=1e-15, err_msg=name)

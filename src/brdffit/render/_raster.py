@@ -100,6 +100,15 @@ def _coefficients(xy: Array, z: Array, w: Array, faces: Array):
     return jnp.concatenate([lk, q[:, None], zq[:, None]], axis=1), area2
 
 
+def _gather_rows(table: Array, idx: Array) -> Array:
+    """``table[idx]`` for a ``(N, K)`` table, one column at a time: ``idx.shape + (K,)``.
+
+    XLA's CPU gather of whole rows is about 20x slower than K gathers of scalars
+    (measured: 21 ms vs 1.1 ms for 512^2 indices into a (1000, 9) table).
+    """
+    return jnp.stack([table[:, k][idx] for k in range(table.shape[1])], axis=-1)
+
+
 def _eval(coef: Array, px: Array, py: Array) -> Array:
     return coef[..., 0] * px + coef[..., 1] * py + coef[..., 2]
 
@@ -185,7 +194,7 @@ def _visibility(xy, z, w, faces, size: int, tile: int, chunk: int, cull_backface
             p, zbuf, fbuf = state
             want = p * chunk + 1 + jnp.arange(chunk, dtype=jnp.int32)  # k-th face of the tile
             cand = select(rows, tys, txs, want)  # (A, chunk), F means none
-            c = coef_p[cand]  # (A, chunk, 5, 3)
+            c = _gather_rows(coef_p.reshape(-1, 15), cand).reshape(cand.shape + (5, 3))
             pxe, pye = pxs[:, :, None], pys[:, :, None]
             l0 = _eval(c[:, None, :, 0], pxe, pye)
             l1 = _eval(c[:, None, :, 1], pxe, pye)
@@ -268,11 +277,11 @@ def rasterize(
     mask = face >= 0
     fsafe = jnp.where(mask, face, 0)
     coef, _ = _coefficients(xy, z, w, faces)
-    c = coef[fsafe]  # (H, W, 5, 3)
+    c = _gather_rows(coef.reshape(-1, 15), fsafe).reshape(fsafe.shape + (5, 3))
     pc = pixel_centers(size, dtype)
     vals = _eval(c, pc[..., 0:1], pc[..., 1:2])  # (H, W, 5)
     lk, q, zq = vals[..., :3], vals[..., 3], vals[..., 4]
-    inv_w = 1.0 / w[faces[fsafe]]  # (H, W, 3)
+    inv_w = _gather_rows(1.0 / w[faces], fsafe)  # (H, W, 3)
     q_safe = jnp.where(mask, q, 1.0)
     bary = jnp.where(mask[..., None], lk * inv_w / q_safe[..., None], 0.0)
     depth = jnp.where(mask, zq / q_safe, jnp.inf)
@@ -287,8 +296,15 @@ def interpolate(frags: Fragments, faces: Array, attr: Array) -> Array:
     ``v1``) and ``b`` (to ``v2``), ``x = b/(a+b) v1 + a/(a+b) v2``. Background pixels get 0.
     """
     fsafe = jnp.where(frags.mask, frags.face, 0)
-    vals = attr[faces[fsafe]]  # (H, W, 3, ...)
-    b = frags.bary.reshape(frags.bary.shape + (1,) * (attr.ndim - 1))
-    out = jnp.sum(b * vals, axis=2)
-    m = frags.mask.reshape(frags.mask.shape + (1,) * (attr.ndim - 1))
+    trail = attr.shape[1:]
+    flat = attr.reshape(attr.shape[0], -1)  # (V, D)
+    b0, b1, b2 = frags.bary[..., 0], frags.bary[..., 1], frags.bary[..., 2]
+    v0, v1, v2 = (faces[:, k][fsafe] for k in range(3))  # (H, W) vertex ids
+    # One scalar gather per component (structure of arrays): see _gather_rows.
+    cols = [
+        b0 * flat[:, d][v0] + b1 * flat[:, d][v1] + b2 * flat[:, d][v2]
+        for d in range(flat.shape[1])
+    ]
+    out = jnp.stack(cols, axis=-1).reshape(fsafe.shape + trail)
+    m = frags.mask.reshape(frags.mask.shape + (1,) * len(trail))
     return jnp.where(m, out, 0.0)

@@ -41,7 +41,7 @@ from jax import Array, lax
 from .._frame import dot, world_to_local
 from .._safe import safe_normalize, safe_sqrt
 from ._mesh import Mesh, uv_sphere
-from ._raster import Fragments, interpolate, pixel_centers, rasterize
+from ._raster import Fragments, _gather_rows, interpolate, pixel_centers, rasterize
 from ._scene import Scene, default_scene
 
 __all__ = [
@@ -130,7 +130,8 @@ def _flat(model, mesh, scene, size, dtype):
     centroid = jnp.mean(mesh.vertices[mesh.faces], axis=1)  # (F, 3)
     n = mesh.face_normals
     colour = surface_radiance(model, centroid, n, scene.camera.view_dir(centroid), scene)
-    out = colour[jnp.where(frags.mask, frags.face, 0)]
+    colour = lax.optimization_barrier(colour)  # once per face, not once per pixel
+    out = _gather_rows(colour, jnp.where(frags.mask, frags.face, 0))
     return jnp.where(frags.mask[..., None], out, 0.0)
 
 
@@ -140,6 +141,9 @@ def _gouraud(model, mesh, scene, size, dtype):
     frags = _fragments(mesh, scene, size)
     p, n = mesh.vertices, mesh.normals
     colour = surface_radiance(model, p, n, scene.camera.view_dir(p), scene)  # (V, C)
+    # Keep the per-vertex evaluation separate: fused into the per-pixel gather, XLA would
+    # evaluate the BRDF three times per pixel instead of once per vertex.
+    colour = lax.optimization_barrier(colour)
     return interpolate(frags, mesh.faces, colour)
 
 

@@ -1,0 +1,246 @@
+"""Fit speed: brdffit.fit (optimistix, jitted) vs scipy.optimize.least_squares, side by side.
+
+Run: ``.venv/bin/python benchmarks/fit_speed.py [--quick]``; writes
+``benchmarks/results/fit_speed.md``.
+
+Both solve the same problem from the same start: Cook-Torrance (Beckmann, V-cavity,
+Schlick Fresnel), kd and ks per channel, shared m and eta, in the same
+unconstrained coordinates (log kd, log ks, log m, log(eta - 1)), cosine-weighted
+residual (f - f_ref) cos theta_i over theta_i, theta_o <= 80°, float64. Data:
+``data_synth`` half-vector-dense samples of a Ngan 2005 material with 1 % noise.
+The start is the truth with m x 1.3, eta - 1 x 0.7, kd x 1.2, ks x 0.8.
+
+- brdffit: ``multistart=1`` and ``init=start``; "after compilation" is the best of
+  3 repeated calls, "incl. compilation" the first call in a fresh process state.
+- scipy: the numpy residual below (written here, independently of brdffit's
+  kernels) with scipy's default 2-point finite-difference Jacobian;
+  ``ftol = xtol = gtol = 1e-10``; methods "lm" (MINPACK) and "trf". Best of 3.
+- Final cost ``0.5 sum r^2`` is evaluated with the numpy residual for all three.
+- Batch case: 100 materials x 2e3 samples (the 86 Ngan materials plus 14 with
+  perturbed parameters); brdffit uses one ``fit_many`` call, scipy a loop.
+"""
+
+from __future__ import annotations
+
+import argparse
+import os
+import sys
+import time
+
+import jax
+
+jax.config.update("jax_enable_x64", True)
+
+import numpy as np  # noqa: E402
+import scipy.optimize  # noqa: E402
+
+import brdffit  # noqa: E402
+import data_synth  # noqa: E402
+
+HERE = os.path.dirname(os.path.abspath(__file__))
+COS80 = np.cos(np.deg2rad(80.0))
+
+
+# ---- the numpy baseline ----------------------------------------------------------------
+def ct_numpy(x, wi, wo):
+    """Cook-Torrance f (N, 3) from x = [log kd (3), log ks (3), log m, log(eta - 1)]."""
+    kd, ks = np.exp(x[0:3]), np.exp(x[3:6])
+    m, eta = np.exp(x[6]), 1.0 + np.exp(x[7])
+    ci, co = wi[:, 2], wo[:, 2]
+    h = wi + wo
+    h /= np.linalg.norm(h, axis=1, keepdims=True)
+    hz = h[:, 2]
+    cd = np.sum(wo * h, axis=1)
+    tan2 = (1.0 - hz * hz) / (hz * hz)
+    d = np.exp(-tan2 / (m * m)) / (np.pi * m * m * hz**4)  # Beckmann
+    g = np.minimum(1.0, np.minimum(2 * hz * co / cd, 2 * hz * ci / cd))  # V-cavity
+    f0 = ((eta - 1.0) / (eta + 1.0)) ** 2
+    fr = f0 + (1.0 - f0) * (1.0 - cd) ** 5  # Schlick
+    spec = d * g / (4.0 * ci * co)
+    return kd / np.pi + ks * (fr * spec)[:, None]
+
+
+def residual_numpy(x, wi, wo, ref):
+    return ((ct_numpy(x, wi, wo) - ref) * wi[:, 2:3]).ravel()
+
+
+def to_x(p) -> np.ndarray:
+    return np.concatenate(
+        [np.log(p["kd"]), np.log(p["ks"]), [np.log(p["m"])], [np.log(p["eta"] - 1.0)]]
+    )
+
+
+def from_model(model) -> dict:
+    return {
+        "kd": np.broadcast_to(np.asarray(model.kd, float), (3,)),
+        "ks": np.broadcast_to(np.asarray(model.ks, float), (3,)),
+        "m": float(model.m),
+        "eta": float(model.eta),
+    }
+
+
+def perturbed(p) -> dict:
+    return {
+        "kd": p["kd"] * 1.2,
+        "ks": p["ks"] * 0.8,
+        "m": p["m"] * 1.3,
+        "eta": 1.0 + (p["eta"] - 1.0) * 0.7,
+    }
+
+
+def domain(s):
+    wi, wo, v = np.asarray(s.wi), np.asarray(s.wo), np.asarray(s.values)
+    keep = (wi[:, 2] >= COS80) & (wo[:, 2] >= COS80)
+    return wi[keep], wo[keep], v[keep]
+
+
+def best_of(fn, reps):
+    times, out = [], None
+    for _ in range(reps):
+        t = time.perf_counter()
+        out = fn()
+        times.append(time.perf_counter() - t)
+    return min(times), out
+
+
+def scipy_fit(s, start, method):
+    wi, wo, ref = domain(s)
+    sol = scipy.optimize.least_squares(
+        residual_numpy,
+        to_x(start),
+        method=method,
+        args=(wi, wo, ref),
+        ftol=1e-10,
+        xtol=1e-10,
+        gtol=1e-10,
+    )
+    return sol.x
+
+
+def cost(x, s):
+    wi, wo, ref = domain(s)
+    r = residual_numpy(x, wi, wo, ref)
+    return 0.5 * float(r @ r)
+
+
+def ours_fit(s, start):
+    r = brdffit.fit(s, init=start, multistart=1, model_options={"fresnel": "schlick"})
+    return r
+
+
+def main() -> int:
+    ap = argparse.ArgumentParser()
+    ap.add_argument("--quick", action="store_true", help="smaller cases, 1 repeat")
+    ap.add_argument("--out", default=os.path.join(HERE, "results", "fit_speed.md"))
+    args = ap.parse_args()
+    reps = 1 if args.quick else 3
+    sizes = (1000, 3000) if args.quick else (1000, 10000, 100000)
+    n_batch = 10 if args.quick else 100
+
+    materials = brdffit.ngan2005(fresnel="schlick")
+    name = "blue-acrylic"
+    truth = materials[name]
+    rows = []
+    for n in sizes:
+        s = data_synth.synthesize(truth, data_synth.half_vector_dense(n, seed=1), noise=0.01)
+        start = perturbed(from_model(truth))
+        t = time.perf_counter()
+        ours_fit(s, start)
+        t_cold = time.perf_counter() - t
+        t_ours, r = best_of(lambda s=s, start=start: ours_fit(s, start), reps)
+        x_ours = to_x({k: np.broadcast_to(r.params[k], np.shape(start[k])) for k in start})
+        row = {
+            "case": f"1 fit, {n} samples",
+            "ours": t_ours,
+            "ours_cold": t_cold,
+            "cost_ours": cost(x_ours, s),
+            "conv": r.converged,
+        }
+        for method in ("lm", "trf"):
+            t_s, x = best_of(lambda s=s, start=start, m=method: scipy_fit(s, start, m), reps)
+            row[method] = t_s
+            row[f"cost_{method}"] = cost(x, s)
+        rows.append(row)
+        print(row, file=sys.stderr)
+
+    # batch: 100 materials x 2e3 samples
+    rng = np.random.default_rng(0)
+    models = list(materials.values())
+    while len(models) < n_batch:
+        base = models[len(models) % 86]
+        models.append(
+            brdffit.CookTorrance(
+                kd=np.asarray(base.kd) * rng.uniform(0.7, 1.3, 3),
+                ks=np.asarray(base.ks) * rng.uniform(0.7, 1.3, 3),
+                m=float(base.m) * rng.uniform(0.8, 1.25),
+                eta=float(base.eta),
+                fresnel="schlick",
+            )
+        )
+    models = models[:n_batch]
+    geo = data_synth.half_vector_dense(2000, seed=2)
+    tabs = [data_synth.synthesize(m, geo, noise=0.01, seed=k) for k, m in enumerate(models)]
+    starts = [perturbed(from_model(m)) for m in models]
+    opts = {"fresnel": "schlick"}
+
+    def ours_many():
+        return brdffit.fit_many(tabs, init=starts, multistart=1, model_options=opts)
+
+    t = time.perf_counter()
+    ours_many()
+    t_cold = time.perf_counter() - t
+    t_ours, res = best_of(ours_many, reps)
+    cost_ours = sum(
+        cost(to_x({k: np.broadcast_to(r.params[k], np.shape(st[k])) for k in st}), s)
+        for r, st, s in zip(res, starts, tabs, strict=True)
+    )
+    row = {
+        "case": f"{n_batch} materials x 2000 samples",
+        "ours": t_ours,
+        "ours_cold": t_cold,
+        "cost_ours": cost_ours,
+        "conv": all(r.converged for r in res),
+    }
+    for method in ("lm", "trf"):
+
+        def loop(method=method):
+            return [scipy_fit(s, st, method) for s, st in zip(tabs, starts, strict=True)]
+
+        t_s, xs = best_of(loop, 1)
+        row[method] = t_s
+        row[f"cost_{method}"] = sum(cost(x, s) for x, s in zip(xs, tabs, strict=True))
+    rows.append(row)
+    print(row, file=sys.stderr)
+
+    lines = [
+        "# Fit speed: brdffit.fit vs scipy.optimize.least_squares",
+        "",
+        f"Machine: `os.cpu_count()` = {os.cpu_count()} (shared with other jobs, so timings "
+        f"are noisy; best of {reps}), jax {jax.__version__}, scipy {scipy.__version__}, "
+        "float64, CPU.",
+        "",
+        (__doc__ or "").split("\n\n", 1)[1].strip(),
+        "",
+        "| case | brdffit after compile (s) | brdffit incl. compile (s) | scipy lm (s) | "
+        "scipy trf (s) | speed-up vs lm | vs trf | cost brdffit | cost lm | cost trf |",
+        "|---|---|---|---|---|---|---|---|---|---|",
+    ]
+    for r in rows:
+        lines.append(
+            f"| {r['case']} | {r['ours']:.3f} | {r['ours_cold']:.2f} | {r['lm']:.3f} | "
+            f"{r['trf']:.3f} | {r['lm'] / r['ours']:.1f}x | {r['trf'] / r['ours']:.1f}x | "
+            f"{r['cost_ours']:.6e} | {r['cost_lm']:.6e} | {r['cost_trf']:.6e} |"
+        )
+    lines.append("")
+    lines.append("The batch row's scipy times are one pass (a loop over the tables).")
+    text = "\n".join(lines) + "\n"
+    tmp = args.out + ".tmp"
+    with open(tmp, "w") as fh:
+        fh.write(text)
+    os.replace(tmp, args.out)
+    print(text)
+    return 0
+
+
+if __name__ == "__main__":
+    sys.exit(main())
