@@ -1,43 +1,112 @@
-"""Show the toolkit on an embedded default: a named material's BRDF along an in-plane scan.
+"""The main job on an embedded default: synthesise a scan, fit it, render the fit beside the truth.
 
-Prints Cook-Torrance and Phong values of the material (gold by default) with the
-light at 30 degrees and the detector swept through the plane of incidence.
+1. A Cook-Torrance "truth" is built for a named material (gold by default): its
+   per-channel eta comes from the shipped material table, with roughness --m.
+2. data_synth measures it on a full-hemisphere rig (4 light positions x 18 x 36
+   detector positions) plus a half-vector-dense set, with --noise relative noise.
+3. brdffit.fit recovers kd, ks, m and eta (Levenberg-Marquardt, cosine-weighted
+   metric, theta <= 80 deg) and writes the fit JSON.
+4. The fitted and the true model are rendered on the default scene (Phong shading),
+   written as EXR and sRGB PNG, with a truth | fit | relative-error sheet.
+
+Every file goes under --out-dir (default ./brdffit-demo); the paths are printed.
 """
 
 from __future__ import annotations
 
-HELP = "run the main job on an embedded default material"
+import os
+import sys
+import time
+
+HELP = "synthesise, fit and render a named material (the main job, embedded default)"
 
 
 def add_arguments(parser) -> None:
     parser.add_argument("--material", default="gold", help="named material (default: gold)")
+    parser.add_argument("--m", type=float, default=0.15, help="true roughness (default 0.15)")
+    parser.add_argument("--ks", type=float, default=1.0, help="true specular weight (default 1)")
+    parser.add_argument("--kd", type=float, default=0.02, help="true diffuse albedo (default 0.02)")
+    parser.add_argument("--noise", type=float, default=0.01, help="relative noise (default 0.01)")
+    parser.add_argument("--seed", type=int, default=0, help="random seed (default 0)")
+    parser.add_argument("--size", type=int, default=256, help="image size in pixels (default 256)")
     parser.add_argument(
-        "--m", type=float, default=0.2, help="Cook-Torrance roughness (default 0.2)"
+        "--exposure", type=float, default=-2.0, help="PNG exposure in EV (default -2)"
     )
-    parser.add_argument("--ks", type=float, default=0.5, help="specular weight (default 0.5)")
-    parser.add_argument("--theta-i", type=float, default=30.0, help="light angle, degrees")
+    parser.add_argument(
+        "--out-dir", default="brdffit-demo", help="folder for every output (default ./brdffit-demo)"
+    )
+
+
+def _step(msg: str) -> float:
+    print(f"-- {msg}", file=sys.stderr, flush=True)
+    return time.perf_counter()
 
 
 def run(args) -> int:
-    import jax.numpy as jnp
+    import jax
     import numpy as np
 
+    jax.config.update("jax_enable_x64", True)  # fits in float64; renders stay float32
+
     import brdffit as bf
+    import data_synth as ds
+
+    if args.m <= 0 or args.ks < 0 or args.kd < 0 or args.noise < 0 or args.size <= 0:
+        raise ValueError("--m, --size must be > 0 and --ks, --kd, --noise >= 0")
+    os.makedirs(args.out_dir, exist_ok=True)
+    out = lambda name: os.path.join(args.out_dir, name)  # noqa: E731
 
     mat = bf.material(args.material)
-    ct = bf.CookTorrance(kd=0.05, ks=args.ks, m=args.m, eta=mat.eta)
-    shininess = 2.0 / args.m**2 - 2.0  # Beckmann-equivalent Phong exponent (Walter 2007)
-    ph = bf.Phong(kd=0.05, ks=args.ks * mat.f0, shininess=shininess)
-    theta_o = np.arange(-80.0, 81.0, 10.0)
-    wi = bf.spherical_to_dir(jnp.deg2rad(args.theta_i), 0.0)
-    wo = bf.spherical_to_dir(jnp.deg2rad(np.abs(theta_o)), np.where(theta_o < 0, 0.0, np.pi))
-    wi = jnp.broadcast_to(wi, wo.shape)
-    f_ct, f_ph = np.asarray(ct(wi, wo)), np.asarray(ph(wi, wo))
-    print(f"{mat.name}: F0 (r,g,b) = {np.round(mat.f0, 4)}, eta = {np.round(mat.eta, 3)}")
-    print(f"in-plane scan, theta_i = {args.theta_i:g} deg, m = {args.m:g}, ks = {args.ks:g}")
-    print(f"{'theta_o':>8}  {'CookTorrance r,g,b [1/sr]':>30}  {'Phong r,g,b [1/sr]':>30}")
-    for t, a, b in zip(theta_o, f_ct, f_ph, strict=True):
-        fa = " ".join(f"{x:9.4f}" for x in a)
-        fb = " ".join(f"{x:9.4f}" for x in b)
-        print(f"{t:8.0f}  {fa:>30}  {fb:>30}")
+    truth = bf.CookTorrance(kd=np.full(3, args.kd), ks=np.full(3, args.ks), m=args.m, eta=mat.eta)
+
+    t0 = _step(f"synthesising a gonioreflectometer scan of {mat.name} ({mat.source})")
+    rig = ds.hemisphere(theta_i_deg=(10, 30, 50, 70), n_theta_o=18, n_phi_o=36)
+    dense = ds.half_vector_dense(4000, seed=args.seed)
+    geometry = (np.concatenate([rig[0], dense[0]]), np.concatenate([rig[1], dense[1]]))
+    samples = ds.synthesize(truth, geometry, noise=args.noise, seed=args.seed)
+    bf.save(samples, out("scan.csv"))
+    print(f"   {len(samples)} samples, {args.noise:.0%} noise ({time.perf_counter() - t0:.1f} s)")
+
+    # A metal's colour lives in eta (through F); with ks free as well, ks and eta
+    # trade off against each other, so the demo holds ks at its true value.
+    t0 = _step("fitting Cook-Torrance (kd, eta per channel, m shared; ks held at 1)")
+    result = bf.fit(
+        samples,
+        "cook-torrance",
+        eta_per_channel=True,
+        init={"ks": np.full(3, args.ks)},
+        fixed=("ks",),
+    )
+    result.to_json(out("fit.json"))
+    print(result.summary())
+    print(f"   truth: kd {args.kd:g}, ks {args.ks:g}, m {args.m:g}, eta {np.round(mat.eta, 4)}")
+
+    t0 = _step(f"rendering {args.size}x{args.size} spheres (Phong shading, default scene)")
+    images = {}
+    for name, model in (("truth", truth), ("fit", result.model)):
+        img = np.asarray(bf.render(model, "phong", size=args.size, dtype=np.float32))
+        bf.write_exr(out(f"{name}.exr"), img)
+        bf.write_png(out(f"{name}.png"), img, exposure=args.exposure)
+        images[name] = img
+    sheet = bf.comparison_sheet(
+        out("compare.png"),
+        images["truth"],
+        images["fit"],
+        titles=("truth", "fit"),
+        exposure=args.exposure,
+        suptitle=f"{mat.name}: synthetic truth vs fitted Cook-Torrance",
+    )
+    print(f"   relative RMS image error {sheet['rel_rms']:.2e} ({time.perf_counter() - t0:.1f} s)")
+
+    print("\nwrote:")
+    for name in (
+        "scan.csv",
+        "fit.json",
+        "truth.exr",
+        "truth.png",
+        "fit.exr",
+        "fit.png",
+        "compare.png",
+    ):
+        print(f"  {out(name)}")
     return 0

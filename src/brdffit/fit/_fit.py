@@ -54,6 +54,15 @@ class Problem:
     dtype: np.dtype
 
 
+def precision(dtype):
+    """A context in which the solve traces: x64 off for float32 fits.
+
+    optimistix creates its internal scalars (step sizes, damping) in JAX's default
+    float; with x64 on they would be float64 and clash with float32 parameters.
+    """
+    return jax.enable_x64(np.dtype(dtype) == np.float64)
+
+
 def _tolerances(dtype) -> tuple[float, float]:
     """``(rtol, atol)`` of the Cauchy termination; residuals are scaled to RMS 1."""
     if np.dtype(dtype) == np.float64:
@@ -361,11 +370,12 @@ def fit(
         model_options_=model_options,
     )
     t0 = time.perf_counter()
-    data = with_scale(problem, {k: jnp.asarray(v) for k, v in problem.data.items()})
-    guessed = jax.device_get(compiled_guess(problem.config.spec, False)(data))
-    y0s, fixed_u = start_points(problem, guessed)
-    out = compiled_solve(problem.config, False)(y0s, fixed_u, data)
-    out = jax.device_get(out)
+    with precision(problem.dtype):
+        data = with_scale(problem, {k: jnp.asarray(v) for k, v in problem.data.items()})
+        guessed = jax.device_get(compiled_guess(problem.config.spec, False)(data))
+        y0s, fixed_u = start_points(problem, guessed)
+        out = compiled_solve(problem.config, False)(y0s, fixed_u, data)
+        out = jax.device_get(out)
     result = make_result(problem, out, time.perf_counter() - t0)
     if throw and not result.converged:
         raise RuntimeError(f"`fit` did not converge: {result.message}")

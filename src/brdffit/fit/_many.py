@@ -18,7 +18,7 @@ import jax.numpy as jnp
 import numpy as np
 from tqdm.auto import tqdm
 
-from ._fit import make_result, prepare, start_points, with_scale
+from ._fit import make_result, precision, prepare, start_points, with_scale
 from ._result import FitResult
 from ._solve import compiled_guess, compiled_solve
 
@@ -105,26 +105,9 @@ def fit_many(
     outs = []
     bar = tqdm(total=len(problems), disable=not progress, file=sys.stderr, desc="fit_many")
     for c in range(n_chunks):
-        chunk = problems[c * chunk_size : (c + 1) * chunk_size]
-        filled = chunk + [chunk[-1]] * (chunk_size - len(chunk))  # one shape for every chunk
-        datas = [
-            with_scale(p, {k: jnp.asarray(v) for k, v in _pad(p.data, n_max).items()})
-            for p in filled
-        ]
-        data = {k: jnp.stack([d[k] for d in datas]) for k in datas[0] if k != "metric"}
-        data["metric"] = datas[0]["metric"]  # one metric for all tables (unbatched)
-        guessed = jax.device_get(guess_fn(data))
-        y0s, fixed = [], []
-        for i, p in enumerate(filled):
-            g = jax.tree_util.tree_map(lambda a, i=i: a[i], guessed)
-            y, f = start_points(p, g)
-            y0s.append(y)
-            fixed.append(f)
-        stack = lambda xs: jax.tree_util.tree_map(lambda *a: np.stack(a), *xs)  # noqa: E731
-        out = jax.device_get(solve_fn(stack(y0s), stack(fixed), data))
-        for i in range(len(chunk)):
-            outs.append(jax.tree_util.tree_map(lambda a, i=i: a[i], out))
-        bar.update(len(chunk))
+        with precision(problems[0].dtype):
+            outs += _solve_chunk(problems, c, chunk_size, n_max, guess_fn, solve_fn)
+        bar.update(min(chunk_size, len(problems) - c * chunk_size))
     bar.close()
     seconds = (time.perf_counter() - t0) / len(problems)
     results = [make_result(p, o, seconds) for p, o in zip(problems, outs, strict=True)]
@@ -135,3 +118,26 @@ def fit_many(
                 f"`fit_many`: tables {bad} did not converge: {results[bad[0]].message}"
             )
     return results
+
+
+def _solve_chunk(problems, c, chunk_size, n_max, guess_fn, solve_fn) -> list[dict]:
+    """Solve chunk ``c``; returns the host outputs of its real (not filler) tables."""
+    chunk = problems[c * chunk_size : (c + 1) * chunk_size]
+    filled = chunk + [chunk[-1]] * (chunk_size - len(chunk))  # one shape for every chunk
+    datas = [
+        with_scale(p, {k: jnp.asarray(v) for k, v in _pad(p.data, n_max).items()}) for p in filled
+    ]
+    data = {k: jnp.stack([d[k] for d in datas]) for k in datas[0] if k != "metric"}
+    data["metric"] = datas[0]["metric"]  # one metric for all tables (unbatched)
+    guessed = jax.device_get(guess_fn(data))
+    y0s, fixed = [], []
+    for i, p in enumerate(filled):
+        y, f = start_points(p, jax.tree_util.tree_map(lambda a, i=i: a[i], guessed))
+        y0s.append(y)
+        fixed.append(f)
+    out = jax.device_get(solve_fn(_stack(y0s), _stack(fixed), data))
+    return [jax.tree_util.tree_map(lambda a, i=i: a[i], out) for i in range(len(chunk))]
+
+
+def _stack(trees):
+    return jax.tree_util.tree_map(lambda *a: np.stack(a), *trees)
