@@ -26,7 +26,13 @@ import os
 import sys
 import time
 
-import jax
+# One XLA thread: on a small or shared machine the thread pool's per-op barriers cost
+# more than they save for problems of this size (measured: 10-30x faster here).
+os.environ.setdefault(
+    "XLA_FLAGS", "--xla_cpu_multi_thread_eigen=false intra_op_parallelism_threads=1"
+)
+
+import jax  # noqa: E402
 
 jax.config.update("jax_enable_x64", True)
 
@@ -75,7 +81,7 @@ def main() -> int:
 
     lines += [
         f"Machine: `os.cpu_count()` = {os.cpu_count()} (shared with other jobs), "
-        f"jax {jax.__version__}, float64, CPU.",
+        f"jax {jax.__version__}, float64, CPU, XLA_FLAGS=`{os.environ.get('XLA_FLAGS', '')}`.",
         f"Data: {len(names)} Ngan 2005 materials, Schlick Fresnel for synthesis and fit, "
         f"`data_synth.half_vector_dense({args.n}, seed=0)`; "
         f"{clean[0].values.shape[0]} samples, of which those with theta_i, theta_o <= 80° "

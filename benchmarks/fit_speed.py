@@ -27,7 +27,13 @@ import os
 import sys
 import time
 
-import jax
+# One XLA thread: on a small or shared machine the thread pool's per-op barriers cost
+# more than they save for problems of this size (measured: 10-30x faster here).
+os.environ.setdefault(
+    "XLA_FLAGS", "--xla_cpu_multi_thread_eigen=false intra_op_parallelism_threads=1"
+)
+
+import jax  # noqa: E402
 
 jax.config.update("jax_enable_x64", True)
 
@@ -217,7 +223,7 @@ def main() -> int:
         "",
         f"Machine: `os.cpu_count()` = {os.cpu_count()} (shared with other jobs, so timings "
         f"are noisy; best of {reps}), jax {jax.__version__}, scipy {scipy.__version__}, "
-        "float64, CPU.",
+        "float64, CPU, XLA_FLAGS=" + os.environ.get("XLA_FLAGS", "") + ".",
         "",
         (__doc__ or "").split("\n\n", 1)[1].strip(),
         "",

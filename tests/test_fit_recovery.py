@@ -122,3 +122,15 @@ def test_result_model_reproduces_the_data():
     f = np.asarray(res.model(s.wi, s.wo))
     assert_allclose(f, np.asarray(s.values), rtol=1e-6, atol=1e-9)  # noise-free: near-exact
     assert np.all(res.rmse < 1e-6)
+
+
+def test_float32_fit_while_x64_is_on():
+    # regression: optimistix's internal scalars followed the x64 default (float64) and
+    # clashed with float32 parameters ("Vector and operator structures do not match")
+    truth = ngan("blue-acrylic")
+    s = measure(truth)
+    s32 = brdffit.Samples(*(np.asarray(a, np.float32) for a in (s.wi, s.wo, s.values)))
+    res = brdffit.fit(s32, multistart=1)
+    assert res.converged, res.message
+    # float32 residuals resolve the weak diffuse part of a sharp highlight to about 1 %
+    assert max_rel_error(res, truth) < 0.05

@@ -85,6 +85,7 @@ def test_exact_matches_closed_form(name):
     got = np.asarray(bf.exact(model, size=SIZE))
     assert got.shape == (SIZE, SIZE, 3)
     assert np.count_nonzero(want[..., 0]) > 100  # the test sees a lit sphere
+    # 1e-5 relative is the bound; atol only covers pixels where both are exactly 0.
     assert_allclose(got, want, rtol=1e-5, atol=1e-12)
 
 

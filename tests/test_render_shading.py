@@ -40,6 +40,7 @@ def test_gouraud_equals_model_at_the_vertices():
         frame = _any_frame(v[k])
         f = np.asarray(GLOSSY(jnp.asarray(frame @ L), jnp.asarray(frame @ [0.0, 0.0, 1.0])))
         want = f * np.pi * max(v[k] @ L, 0.0)
+        # The barycentrics at a vertex are (1, 0, 0) up to rounding of the edge functions.
         assert_allclose(img[j, i], want, rtol=1e-9)
 
 

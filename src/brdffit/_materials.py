@@ -171,7 +171,8 @@ def write_table(path) -> None:
     ``python -c "from brdffit._materials import write_table as w; w('materials.csv')"``
     """
     import io
-    import os
+
+    from ._atomic import atomic_open
 
     buf = io.StringIO()
     buf.write(
@@ -184,7 +185,5 @@ def write_table(path) -> None:
     for m in build_table():
         nums = [f"{x:.9g}" for x in (*m.f0, *m.eta, *m.f0_unclipped)]
         writer.writerow([m.name, *nums, m.source])
-    tmp = f"{path}.tmp"
-    with open(tmp, "w") as fh:
+    with atomic_open(path, "w") as fh:
         fh.write(buf.getvalue())
-    os.replace(tmp, path)

@@ -15,8 +15,9 @@ examples:
 
 exit status: 0 on success; 1 on bad input (message on stderr); 3 when
 --require-converged is given and a fit did not converge. Fits run in float64
-(--float32 for speed). Compiled solves are cached on disk (BRDFFIT_CACHE_DIR), so
-a second run with tables of the same size does not compile again.
+(--float32 for speed) with one XLA thread unless XLA_FLAGS is set. Compiled
+solves are cached on disk (BRDFFIT_CACHE_DIR), so a second run with tables of
+the same size does not compile again.
 """
 
 from __future__ import annotations
@@ -124,7 +125,13 @@ def _summary_csv(paths, results) -> str:
     return buf.getvalue()
 
 
+#: One XLA thread unless the user sets XLA_FLAGS: for fits of 1e3-1e5 samples the thread
+#: pool's per-op barriers cost more than they save, badly so on shared machines.
+_XLA_FLAGS = "--xla_cpu_multi_thread_eigen=false intra_op_parallelism_threads=1"
+
+
 def run(args) -> int:
+    os.environ.setdefault("XLA_FLAGS", _XLA_FLAGS)  # read when the backend starts, below
     import jax
 
     if not args.float32:

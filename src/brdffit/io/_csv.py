@@ -29,9 +29,9 @@ import os
 import jax.numpy as jnp
 import numpy as np
 
+from .._atomic import atomic_open
 from .._frame import spherical_to_dir
 from .._samples import SampleMeta, Samples
-from ._atomic import atomic_open
 from ._errors import FormatError
 
 log = logging.getLogger("brdffit.io")

@@ -16,6 +16,7 @@ import os
 import jax.numpy as jnp
 import numpy as np
 
+from .._atomic import atomic_open
 from .._merl_table import (
     MERL_CELLS,
     MERL_SCALE,
@@ -27,7 +28,6 @@ from .._merl_table import (
 )
 from .._models import AbstractBRDF
 from .._samples import SampleMeta, Samples
-from ._atomic import atomic_open
 from ._errors import FormatError
 
 log = logging.getLogger("brdffit.io")

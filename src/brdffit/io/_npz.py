@@ -18,8 +18,8 @@ import os
 import jax.numpy as jnp
 import numpy as np
 
+from .._atomic import atomic_open
 from .._samples import SampleMeta, Samples
-from ._atomic import atomic_open
 from ._errors import FormatError
 
 FORMAT_VERSION = 1

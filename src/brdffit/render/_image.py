@@ -9,9 +9,10 @@ file is written atomically: to a temporary file beside the target, then
 from __future__ import annotations
 
 import os
-import tempfile
 
 import numpy as np
+
+from .._atomic import atomic_path
 
 __all__ = ["write_exr", "read_exr", "to_srgb8", "write_png", "relative_error", "comparison_sheet"]
 
@@ -30,19 +31,10 @@ def _as_rgb(image, api: str) -> np.ndarray:
 
 
 def _atomic(path, suffix: str, write) -> str:
-    """Call ``write(tmp_path)`` then move the temporary file onto ``path``."""
-    path = os.fspath(path)
-    folder = os.path.dirname(os.path.abspath(path))
-    fd, tmp = tempfile.mkstemp(prefix=".tmp-", suffix=suffix, dir=folder)
-    os.close(fd)
-    try:
+    """Call ``write(tmp_path)``, then move the temporary file onto ``path``."""
+    with atomic_path(path, suffix) as tmp:
         write(tmp)
-        os.replace(tmp, path)
-    except BaseException:
-        if os.path.exists(tmp):
-            os.unlink(tmp)
-        raise
-    return path
+    return os.fspath(path)
 
 
 def write_exr(path, image) -> str:
