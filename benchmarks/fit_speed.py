@@ -129,9 +129,9 @@ def cost(x, s):
     return 0.5 * float(r @ r)
 
 
-def ours_fit(s, start):
-    r = brdffit.fit(s, init=start, multistart=1, model_options={"fresnel": "schlick"})
-    return r
+def ours_fit(s, start, solver="levenberg-marquardt"):
+    opts = {"fresnel": "schlick"}
+    return brdffit.fit(s, init=start, multistart=1, model_options=opts, solver=solver)
 
 
 def main() -> int:
@@ -162,6 +162,10 @@ def main() -> int:
             "cost_ours": cost(x_ours, s),
             "conv": r.converged,
         }
+        ours_fit(s, start, "dogleg")  # compile
+        t_dl, r = best_of(lambda s=s, start=start: ours_fit(s, start, "dogleg"), reps)
+        x_dl = to_x({k: np.broadcast_to(r.params[k], np.shape(start[k])) for k in start})
+        row["dogleg"], row["cost_dogleg"] = t_dl, cost(x_dl, s)
         for method in ("lm", "trf"):
             t_s, x = best_of(lambda s=s, start=start, m=method: scipy_fit(s, start, m), reps)
             row[method] = t_s
@@ -239,6 +243,19 @@ def main() -> int:
         )
     lines.append("")
     lines.append("The batch row's scipy times are one pass (a loop over the tables).")
+    lines += [
+        "",
+        'brdffit with `solver="dogleg"` (optimistix Dogleg), same start, single fits:',
+        "",
+        "| case | brdffit dogleg (s) | speed-up vs scipy lm | cost |",
+        "|---|---|---|---|",
+    ]
+    for r in rows:
+        if "dogleg" in r:
+            lines.append(
+                f"| {r['case']} | {r['dogleg']:.3f} | {r['lm'] / r['dogleg']:.1f}x | "
+                f"{r['cost_dogleg']:.6e} |"
+            )
     text = "\n".join(lines) + "\n"
     tmp = args.out + ".tmp"
     with open(tmp, "w") as fh:

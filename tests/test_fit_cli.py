@@ -58,7 +58,8 @@ def test_several_tables_need_out_dir_and_write_summary(tables, tmp_path, capsys)
 
 def test_fixed_value_from_the_command_line(tables, tmp_path):
     out = tmp_path / "f.json"
-    assert main(["fit", tables[0], "--multistart", "1", "--fixed", "eta=2.5", "-o", str(out)]) == 0
+    args = ["fit", tables[0], "--multistart", "1", "--fresnel", "schlick", "--fixed", "eta=2.5"]
+    assert main([*args, "-o", str(out)]) == 0
     d = json.loads(out.read_text())
     assert d["params"]["eta"] == 2.5 and d["stderr"]["eta"] == 0.0
 

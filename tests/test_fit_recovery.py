@@ -62,23 +62,24 @@ def test_multistart_keeps_the_best_start():
     assert max_rel_error(res, truth) < RTOL
 
 
-def test_fixed_parameter_is_held_at_init():
-    truth = ngan("blue-acrylic")
-    eta_held = 2.5  # held away from the truth (2.04): the free parameters must compensate
-    res = brdffit.fit(measure(truth), init={"eta": eta_held}, fixed=("eta",), multistart=1)
-    assert float(res.params["eta"]) == eta_held  # exactly: never passed through a transform
-    assert float(res.stderr["eta"]) == 0.0
-    assert np.isfinite(res.cost) and res.cost > 0
-    assert abs(float(res.params["m"]) - 0.0137) > 1e-6  # the others moved to compensate
-
-
-def test_model_object_gives_options_and_start():
+def test_model_object_gives_options_start_and_fixed_value():
     truth = brdffit.ngan2005(fresnel="schlick")["blue-acrylic"]
-    start = brdffit.CookTorrance(kd=0.05, ks=0.05, m=0.02, eta=1.8, fresnel="schlick")
-    res = brdffit.fit(measure(truth), start, multistart=1)
-    assert res.options["fresnel"] == "schlick"
-    assert res.model.fresnel == "schlick"
+    eta = float(truth.eta)
+    start = brdffit.CookTorrance(kd=0.05, ks=0.05, m=0.02, eta=eta, fresnel="schlick")
+    res = brdffit.fit(measure(truth), start, fixed=("eta",), multistart=1)
+    assert res.options["fresnel"] == "schlick" and res.model.fresnel == "schlick"
+    assert float(res.params["eta"]) == eta  # held bit-exactly: never passed through a transform
+    assert float(res.stderr["eta"]) == 0.0
+    assert res.converged, res.message
     assert max_rel_error(res, truth) < RTOL
+
+
+def test_fixed_parameter_away_from_the_truth_makes_the_others_compensate():
+    truth = brdffit.ngan2005(fresnel="schlick")["blue-acrylic"]
+    start = brdffit.CookTorrance(kd=0.05, ks=0.05, m=0.02, eta=2.5, fresnel="schlick")
+    res = brdffit.fit(measure(truth), start, fixed=("eta",), multistart=1)  # same compile
+    assert float(res.params["eta"]) == 2.5
+    assert abs(float(res.params["m"]) - float(truth.m)) > 1e-6
 
 
 def test_coupled_constraint_is_respected():

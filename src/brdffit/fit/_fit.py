@@ -372,7 +372,10 @@ def fit(
     t0 = time.perf_counter()
     with precision(problem.dtype):
         data = with_scale(problem, {k: jnp.asarray(v) for k, v in problem.data.items()})
-        guessed = jax.device_get(compiled_guess(problem.config.spec, False)(data))
+        if set(problem.config.spec.fitted_names) <= set(problem.init):
+            guessed = {}  # every start value given: no guess needed
+        else:
+            guessed = jax.device_get(compiled_guess(problem.config.spec, False)(data))
         y0s, fixed_u = start_points(problem, guessed)
         out = compiled_solve(problem.config, False)(y0s, fixed_u, data)
         out = jax.device_get(out)

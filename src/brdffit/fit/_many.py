@@ -25,6 +25,9 @@ from ._solve import compiled_guess, compiled_solve
 #: Rough bytes per padded sample, residual channel, parameter and start that one solve holds.
 _BYTES_PER_ENTRY = 8 * 4
 _CHUNK_BYTES = 512 * 2**20
+#: A vmapped solve runs until its slowest table stops, so one table that needs
+#: max_steps holds up the whole chunk; small chunks bound that waste.
+_MAX_CHUNK = 8
 
 
 def _pad(data: dict, n: int) -> dict:
@@ -57,7 +60,8 @@ def fit_many(
     Args:
         samples_list: a sequence of :class:`brdffit.Samples` with the same channels.
         model, **kwargs: as for :func:`brdffit.fit` (``init`` may be a list, one per table).
-        chunk_size: tables per vmapped call (default: as many as fit in about 512 MiB).
+        chunk_size: tables per vmapped call (default: at most 8, and as many as fit in
+            about 512 MiB). A chunk runs until its slowest table stops.
         progress: show a progress bar over chunks (default: when there are several).
 
     Returns:
@@ -93,7 +97,8 @@ def fit_many(
     n_ch = problems[0].data["values"].shape[1]
     if chunk_size is None:
         per_table = n_max * n_ch * max(config.spec.n_params, 1) * problems[0].multistart
-        chunk_size = max(1, min(len(problems), _CHUNK_BYTES // (per_table * _BYTES_PER_ENTRY)))
+        by_memory = _CHUNK_BYTES // (per_table * _BYTES_PER_ENTRY)
+        chunk_size = max(1, min(len(problems), _MAX_CHUNK, by_memory))
     chunk_size = int(chunk_size)
     n_chunks = -(-len(problems) // chunk_size)
     if progress is None:
@@ -129,10 +134,13 @@ def _solve_chunk(problems, c, chunk_size, n_max, guess_fn, solve_fn) -> list[dic
     ]
     data = {k: jnp.stack([d[k] for d in datas]) for k in datas[0] if k != "metric"}
     data["metric"] = datas[0]["metric"]  # one metric for all tables (unbatched)
-    guessed = jax.device_get(guess_fn(data))
+    names = set(filled[0].config.spec.fitted_names)
+    complete = all(names <= set(p.init) for p in filled)  # every start given: no guess
+    guessed = None if complete else jax.device_get(guess_fn(data))
     y0s, fixed = [], []
     for i, p in enumerate(filled):
-        y, f = start_points(p, jax.tree_util.tree_map(lambda a, i=i: a[i], guessed))
+        g = {} if complete else jax.tree_util.tree_map(lambda a, i=i: a[i], guessed)
+        y, f = start_points(p, g)
         y0s.append(y)
         fixed.append(f)
     out = jax.device_get(solve_fn(_stack(y0s), _stack(fixed), data))
