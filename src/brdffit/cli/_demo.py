@@ -43,6 +43,9 @@ def _step(msg: str) -> float:
 
 
 def run(args) -> int:
+    from ._fit import _XLA_FLAGS
+
+    os.environ.setdefault("XLA_FLAGS", _XLA_FLAGS)  # one XLA thread: see `brdffit fit --help`
     import jax
     import numpy as np
 
