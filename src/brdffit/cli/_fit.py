@@ -27,7 +27,6 @@ import csv
 import io
 import os
 import sys
-import tempfile
 
 HELP = "fit an analytic BRDF model to measured tables (JSON out)"
 
@@ -86,16 +85,10 @@ def add_arguments(parser: argparse.ArgumentParser) -> None:
 
 
 def _write_text(path: str, text: str) -> None:
-    folder = os.path.dirname(os.path.abspath(path))
-    fd, tmp = tempfile.mkstemp(dir=folder, prefix=".tmp-")
-    try:
-        with os.fdopen(fd, "w", newline="") as fh:
-            fh.write(text)
-        os.replace(tmp, path)
-    except BaseException:
-        if os.path.exists(tmp):
-            os.unlink(tmp)
-        raise
+    from .._atomic import atomic_open
+
+    with atomic_open(path, "w") as fh:
+        fh.write(text)
 
 
 def _stem(path: str) -> str:

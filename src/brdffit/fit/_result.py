@@ -20,11 +20,11 @@ from __future__ import annotations
 
 import json
 import os
-import tempfile
 from dataclasses import dataclass, field
 
 import numpy as np
 
+from .._atomic import atomic_open
 from ._parameters import ModelSpec
 
 _KEYS = (
@@ -160,17 +160,8 @@ class FitResult:
     def to_json(self, path) -> None:
         """Write the JSON schema above to ``path`` (atomically)."""
         text = json.dumps(self.to_dict(), indent=2) + "\n"
-        path = os.fspath(path)
-        folder = os.path.dirname(os.path.abspath(path))
-        fd, tmp = tempfile.mkstemp(dir=folder, prefix=".tmp-", suffix=".json")
-        try:
-            with os.fdopen(fd, "w") as fh:
-                fh.write(text)
-            os.replace(tmp, path)
-        except BaseException:
-            if os.path.exists(tmp):
-                os.unlink(tmp)
-            raise
+        with atomic_open(path, "w") as fh:
+            fh.write(text)
 
     @classmethod
     def from_dict(cls, d: dict, source: str = "<dict>") -> FitResult:
