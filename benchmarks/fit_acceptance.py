@@ -42,7 +42,7 @@ import brdffit  # noqa: E402
 import data_synth  # noqa: E402
 
 HERE = os.path.dirname(os.path.abspath(__file__))
-CAYMAN = os.path.join(HERE, "..", "..", "shared", "data", "gonio", "cayman.brdf")
+CAYMAN = os.path.join(HERE, "..", "tests", "data", "cayman.brdf")
 NAMES = ("kd", "ks", "m", "eta")
 
 

@@ -12,13 +12,13 @@ from helpers import assert_allclose
 import brdffit
 from brdffit import FormatError
 
-# The issue's ``../shared/data/gonio/cayman.brdf``: beside the repository.
-CAYMAN = pathlib.Path(__file__).resolve().parents[2] / "shared" / "data" / "gonio" / "cayman.brdf"
+# The Cornell measurement, copied byte for byte into tests/data (see its SOURCE.md).
+CAYMAN = pathlib.Path(__file__).resolve().parent / "data" / "cayman.brdf"
 WLS = list(range(400, 701, 10))
 
 
 def _cayman() -> pathlib.Path:
-    assert CAYMAN.exists(), f"{CAYMAN} is missing (the shared data beside the repository)"
+    assert CAYMAN.exists(), f"{CAYMAN} is missing (tests/data/cayman.brdf)"
     return CAYMAN
 
 
