@@ -157,6 +157,15 @@ def run(args) -> int:
         model_options=options or None,
     )
     tables = [brdffit.load(p) for p in args.tables]
+    for path, table in zip(args.tables, tables, strict=True):
+        if table.meta.n_negative:  # real data, kept and fitted; said once per table
+            print(
+                f"{path}: {table.meta.n_negative} of {len(table)} samples have a negative "
+                "channel (measurement noise or out-of-gamut colour); kept as data",
+                file=sys.stderr,
+            )
+        if table.meta.n_dropped:
+            print(f"{path}: {table.meta.n_dropped} invalid cells dropped on load", file=sys.stderr)
     if len(tables) == 1:
         results = [brdffit.fit(tables[0], args.model, **kwargs)]
         outs = [args.out or f"{_stem(args.tables[0])}.fit.json"]
