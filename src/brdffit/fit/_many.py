@@ -1,4 +1,4 @@
-"""``fit_many``: many tables in one vmapped solve.
+"""``fit_many``: many tables in one vmapped solve, segment by segment.
 
 Tables are cut to their fit domains, padded to one sample count with
 zero-weight rows (which contribute nothing to the residual, the guess or the
@@ -6,6 +6,14 @@ statistics), stacked, and solved in chunks of equal shape, so one compilation
 serves every chunk. The last chunk is filled up with copies whose results are
 dropped. A progress bar (tqdm, stderr) runs over the chunks when there is more
 than one.
+
+A vmapped while-loop runs every table until the slowest one stops, so phase 2
+of the solve (the best start running to convergence) goes in segments of
+``_SEGMENT_STEPS`` steps: after each, the tables that stopped (converged, or
+failed for a reason other than the step limit) leave the batch, and the others
+are re-packed, with their optimistix solver state, into a batch padded to a
+power of two (so only a few shapes compile). Each table takes exactly the steps
+of one uninterrupted solve; only the wasted lockstep steps are saved.
 """
 
 from __future__ import annotations
@@ -20,14 +28,16 @@ from tqdm.auto import tqdm
 
 from ._fit import make_result, precision, prepare, start_points, with_scale
 from ._result import FitResult
-from ._solve import compiled_guess, compiled_solve
+from ._solve import compiled_guess, compiled_segments
 
 #: Rough bytes per padded sample, residual channel, parameter and start that one solve holds.
 _BYTES_PER_ENTRY = 8 * 4
 _CHUNK_BYTES = 512 * 2**20
-#: A vmapped solve runs until its slowest table stops, so one table that needs
-#: max_steps holds up the whole chunk; small chunks bound that waste.
-_MAX_CHUNK = 8
+#: Tables per chunk at most; a chunk's tables start together and are re-packed
+#: between segments, so a table that needs max_steps holds up only its own batch.
+_MAX_CHUNK = 32
+#: Solver steps per segment: between segments the finished tables leave the batch.
+_SEGMENT_STEPS = 32
 
 
 def _pad(data: dict, n: int) -> dict:
@@ -55,13 +65,19 @@ def fit_many(
     progress: bool | None = None,
     **kwargs,
 ) -> list[FitResult]:
-    """Fit every table of ``samples_list`` with the same settings, in one batched solve.
+    """Fit every table of ``samples_list`` with the same settings, in batched solves.
+
+    All tables of a chunk explore their multistarts together (vmapped); the best start
+    of each then continues in segments of 32 steps, between which the finished tables
+    leave the batch and the rest are re-packed (see the module docstring). Iterations
+    add up over the segments; a table that used all ``max_steps`` reports
+    ``converged=False`` with optimistix's max-steps message.
 
     Args:
         samples_list: a sequence of :class:`brdffit.Samples` with the same channels.
         model, **kwargs: as for :func:`brdffit.fit` (``init`` may be a list, one per table).
-        chunk_size: tables per vmapped call (default: at most 8, and as many as fit in
-            about 512 MiB). A chunk runs until its slowest table stops.
+        chunk_size: tables solved together (default: at most 32, and as many as fit in
+            about 512 MiB).
         progress: show a progress bar over chunks (default: when there are several).
 
     Returns:
@@ -106,12 +122,12 @@ def fit_many(
 
     t0 = time.perf_counter()
     guess_fn = compiled_guess(config.spec, True)
-    solve_fn = compiled_solve(config, True)
+    solve_fns = compiled_segments(config, _SEGMENT_STEPS)
     outs = []
     bar = tqdm(total=len(problems), disable=not progress, file=sys.stderr, desc="fit_many")
     for c in range(n_chunks):
         with precision(problems[0].dtype):
-            outs += _solve_chunk(problems, c, chunk_size, n_max, guess_fn, solve_fn)
+            outs += _solve_chunk(problems, c, chunk_size, n_max, guess_fn, solve_fns)
         bar.update(min(chunk_size, len(problems) - c * chunk_size))
     bar.close()
     seconds = (time.perf_counter() - t0) / len(problems)
@@ -125,7 +141,7 @@ def fit_many(
     return results
 
 
-def _solve_chunk(problems, c, chunk_size, n_max, guess_fn, solve_fn) -> list[dict]:
+def _solve_chunk(problems, c, chunk_size, n_max, guess_fn, solve_fns) -> list[dict]:
     """Solve chunk ``c``; returns the host outputs of its real (not filler) tables."""
     chunk = problems[c * chunk_size : (c + 1) * chunk_size]
     filled = chunk + [chunk[-1]] * (chunk_size - len(chunk))  # one shape for every chunk
@@ -143,8 +159,47 @@ def _solve_chunk(problems, c, chunk_size, n_max, guess_fn, solve_fn) -> list[dic
         y, f = start_points(p, g)
         y0s.append(y)
         fixed.append(f)
-    out = jax.device_get(solve_fn(_stack(y0s), _stack(fixed), data))
-    return [jax.tree_util.tree_map(lambda a, i=i: a[i], out) for i in range(len(chunk))]
+    out = _solve_segments(solve_fns, _stack(y0s), _stack(fixed), data, len(chunk))
+    # np.asarray keeps 0-d arrays (not NumPy scalars), which optimistix's RESULTS can name
+    return [jax.tree_util.tree_map(lambda a, i=i: np.asarray(a[i]), out) for i in range(len(chunk))]
+
+
+def _solve_segments(solve_fns, y0s, fixed, data, n_real) -> dict:
+    """Solve a chunk segment by segment, re-packing the unfinished tables each time.
+
+    Returns the host outputs of every table of the chunk (filler copies included).
+    """
+    begin, advance, finish = solve_fns
+    fixed = jax.tree_util.tree_map(jnp.asarray, fixed)
+    batched = {k: v for k, v in data.items() if k != "metric"}
+    metric = data["metric"]
+    carry = begin(y0s, fixed, data)
+    done = np.asarray(carry["done"]).copy()
+    done[n_real:] = True  # filler copies: their results are dropped
+    size = len(done)
+    while not done.all():
+        active = np.flatnonzero(~done)
+        n = 1 << (len(active) - 1).bit_length()  # a power of two, so shapes repeat
+        n = min(n, size)
+        idx = np.concatenate([active, np.full(n - len(active), active[-1])])
+        sub_carry, sub_fixed, sub_data = _take((carry, fixed, batched), idx)
+        sub = advance(sub_carry, sub_fixed, {**sub_data, "metric": metric})
+        # the padding rows (repeats) are dropped: their index points past the end
+        carry = _put(carry, np.where(np.arange(n) < len(active), idx, size), sub)
+        done[active] = np.asarray(sub["done"])[: len(active)]
+    return jax.device_get(finish(carry, fixed, data))
+
+
+@jax.jit
+def _take(tree, idx):
+    """Rows ``idx`` of every leaf (one compiled gather per batch size)."""
+    return jax.tree_util.tree_map(lambda a: a[idx], tree)
+
+
+@jax.jit
+def _put(tree, idx, sub):
+    """``tree`` with rows ``idx`` replaced by those of ``sub``; out-of-range rows are dropped."""
+    return jax.tree_util.tree_map(lambda a, b: a.at[idx].set(b, mode="drop"), tree, sub)
 
 
 def _stack(trees):

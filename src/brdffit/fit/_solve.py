@@ -12,6 +12,7 @@ from __future__ import annotations
 import functools
 from dataclasses import dataclass
 
+import equinox as eqx
 import jax
 import jax.numpy as jnp
 import optimistix as optx
@@ -62,6 +63,32 @@ def _residual_fn(config: SolveConfig):
     return fn
 
 
+def _run(config: SolveConfig, fn, fixed, data):
+    solver = SOLVERS[config.solver](rtol=config.rtol, atol=config.atol)
+
+    def run(y0, steps):
+        sol = optx.least_squares(fn, solver, y0, args=(fixed, data), max_steps=steps, throw=False)
+        r = fn(sol.value, (fixed, data))
+        return sol.value, sol.result, sol.stats["num_steps"], 0.5 * jnp.sum(r * r)
+
+    return run
+
+
+def _explore(config: SolveConfig, y0s: dict, fixed: dict, data: dict):
+    """Phase 1 of :func:`_solve_one`: ``(y_best, steps0, costs or None, best)``."""
+    run = _run(config, _residual_fn(config), fixed, data)
+    n_starts = jax.tree_util.tree_leaves(y0s)[0].shape[0]
+    explore = min(config.explore_steps, config.max_steps)
+    if n_starts > 1 and explore > 0:
+        ys, _, steps0, costs = jax.vmap(lambda y0: run(y0, explore))(y0s)
+        ranked = jnp.where(jnp.isfinite(costs), costs, jnp.inf)
+        best = jnp.argmin(ranked)
+        y_best = jax.tree_util.tree_map(lambda a: a[best], ys)
+        return y_best, steps0[best], costs, best
+    y_best = jax.tree_util.tree_map(lambda a: a[0], y0s)
+    return y_best, jnp.asarray(0), None, jnp.asarray(0)
+
+
 def _solve_one(config: SolveConfig, y0s: dict, fixed: dict, data: dict) -> dict:
     """Solve one table from the starts ``y0s`` (leading axis S); keep the best.
 
@@ -71,31 +98,18 @@ def _solve_one(config: SolveConfig, y0s: dict, fixed: dict, data: dict) -> dict:
     keeps the batched work at ``S * explore_steps`` steps instead of
     ``S * max_steps`` while still letting every start compete.
     """
-    fn = _residual_fn(config)
-    solver = SOLVERS[config.solver](rtol=config.rtol, atol=config.atol)
-
-    def run(y0, steps):
-        sol = optx.least_squares(fn, solver, y0, args=(fixed, data), max_steps=steps, throw=False)
-        r = fn(sol.value, (fixed, data))
-        return sol.value, sol.result, sol.stats["num_steps"], 0.5 * jnp.sum(r * r)
-
-    n_starts = jax.tree_util.tree_leaves(y0s)[0].shape[0]
-    explore = min(config.explore_steps, config.max_steps)
-    if n_starts > 1 and explore > 0:
-        ys, _, steps0, costs = jax.vmap(lambda y0: run(y0, explore))(y0s)
-        ranked = jnp.where(jnp.isfinite(costs), costs, jnp.inf)
-        best = jnp.argmin(ranked)
-        y_best = jax.tree_util.tree_map(lambda a: a[best], ys)
-        steps0 = steps0[best]
-    else:
-        best = jnp.asarray(0)
-        y_best = jax.tree_util.tree_map(lambda a: a[0], y0s)
-        steps0 = jnp.asarray(0)
-        costs = None
-    y, result, steps1, cost = run(y_best, config.max_steps)
+    y_best, steps0, costs, best = _explore(config, y0s, fixed, data)
+    y, result, steps1, cost = _run(config, _residual_fn(config), fixed, data)(
+        y_best, config.max_steps
+    )
     if costs is None:
         costs = cost[None]
+    return _summary(config, y, fixed, data, result, steps0 + steps1, cost, costs, best)
 
+
+def _summary(config, y, fixed, data, result, steps, cost, costs, best) -> dict:
+    """The outputs of a solve that ended at ``y``: covariances, fit quality, costs."""
+    fn = _residual_fn(config)
     # covariance in unconstrained coordinates, mapped to physical units
     y_flat, unravel = ravel_pytree(y)
 
@@ -125,7 +139,7 @@ def _solve_one(config: SolveConfig, y0s: dict, fixed: dict, data: dict) -> dict:
         "stderr_sandwich": unravel_phys(jnp.sqrt(jnp.abs(jnp.diag(cov_s)))),
         "stderr_classic": unravel_phys(jnp.sqrt(jnp.abs(jnp.diag(cov_c)))),
         "result": result,
-        "steps": steps0 + steps1,
+        "steps": steps,
         "cost": cost * data["scale"] ** 2,
         "costs": costs * data["scale"] ** 2,
         "best": best,
@@ -144,6 +158,118 @@ def compiled_solve(config: SolveConfig, batched: bool):
     """The jitted solve for ``config``; ``batched`` adds a leading material axis."""
     fn = functools.partial(_solve_one, config)
     return jax.jit(jax.vmap(fn, in_axes=(0, 0, DATA_AXES)) if batched else fn)
+
+
+# Segmented solving (fit_many): phase 2 of _solve_one cut into segments of a few steps,
+# so that a batch can drop its finished tables between segments. The loop below is
+# optimistix's own iteration (``optimistix._iterate``: solver.init / step / terminate,
+# the same termination and result codes) with the solver state carried between calls,
+# so a table takes exactly the steps that ``optx.least_squares`` would take.
+
+
+def _stepper(config: SolveConfig, y, fixed, data):
+    """``(solver, fn, args, init)``: the pieces of one least-squares iteration at ``y``."""
+    solver = SOLVERS[config.solver](rtol=config.rtol, atol=config.atol)
+    residual = _residual_fn(config)
+    args = (fixed, data)
+    # as optx.least_squares wraps it: (out, aux) with aux None, closure-converted
+    fn = eqx.filter_closure_convert(lambda y_, a: (residual(y_, a), None), y, args)
+    f_struct, aux_struct = fn.out_struct
+
+    def init(y_):
+        return solver.init(fn, y_, args, {}, f_struct, aux_struct, frozenset())
+
+    return solver, fn, args, init
+
+
+def _check(solver, fn, y, args, state):
+    terminate, result = solver.terminate(fn, y, args, {}, state, frozenset())
+    finite = jnp.all(jnp.stack([jnp.all(jnp.isfinite(a)) for a in jax.tree_util.tree_leaves(y)]))
+    return terminate, optx.RESULTS.where(finite, result, optx.RESULTS.nonfinite)
+
+
+def _done(config: SolveConfig, carry: dict):
+    running = jnp.invert(carry["terminate"]) & (carry["result"] == optx.RESULTS.successful)
+    return jnp.invert(running & (carry["steps"] < config.max_steps))
+
+
+def _begin_one(config: SolveConfig, y0s: dict, fixed: dict, data: dict) -> dict:
+    """Phase 1 (all starts explore) and the solver state of phase 2 at the best start."""
+    y_best, steps0, costs, best = _explore(config, y0s, fixed, data)
+    y = jax.tree_util.tree_map(jnp.asarray, y_best)
+    solver, fn, args, init = _stepper(config, y, fixed, data)
+    state = init(y)
+    terminate, result = _check(solver, fn, y, args, state)
+    carry = {
+        "y": y,
+        "state": eqx.partition(state, eqx.is_array)[0],
+        "terminate": terminate,
+        "result": result,
+        "steps": jnp.asarray(0),
+        "steps0": steps0,
+        # (1,) marks "no exploration": the final cost stands in, as in _solve_one
+        "costs": jnp.zeros(1, data["values"].dtype) if costs is None else costs,
+        "best": best,
+    }
+    return {**carry, "done": _done(config, carry)}
+
+
+def _advance_one(config: SolveConfig, segment: int, carry: dict, fixed: dict, data: dict):
+    """Up to ``segment`` more phase-2 steps from ``carry`` (stopping at ``max_steps``)."""
+    solver, fn, args, init = _stepper(config, carry["y"], fixed, data)
+    # the static part of the state (structure, jaxprs) is that of any init; its arrays
+    # are unused and dropped by the compiler
+    static = eqx.partition(init(carry["y"]), eqx.is_array)[1]
+    stop = jnp.minimum(carry["steps"] + segment, config.max_steps)
+
+    def cond(c):
+        y, steps, dynamic, terminate, result = c
+        return jnp.invert(terminate) & (result == optx.RESULTS.successful) & (steps < stop)
+
+    def body(c):
+        y, steps, dynamic, _, _ = c
+        state = eqx.combine(static, dynamic)
+        new_y, new_state, _ = solver.step(fn, y, args, {}, state, frozenset())
+        terminate, result = _check(solver, fn, y, args, new_state)
+        return new_y, steps + 1, eqx.partition(new_state, eqx.is_array)[0], terminate, result
+
+    init_c = (carry["y"], carry["steps"], carry["state"], carry["terminate"], carry["result"])
+    y, steps, dynamic, terminate, result = jax.lax.while_loop(cond, body, init_c)
+    new = {**carry, "y": y, "steps": steps, "state": dynamic}
+    new = {**new, "terminate": terminate, "result": result}
+    return {**new, "done": _done(config, new)}
+
+
+def _finish_one(config: SolveConfig, carry: dict, fixed: dict, data: dict) -> dict:
+    """The outputs of :func:`_solve_one` from a finished segmented solve."""
+    y = carry["y"]
+    result = optx.RESULTS.where(
+        (carry["result"] == optx.RESULTS.successful) & jnp.invert(carry["terminate"]),
+        optx.RESULTS.nonlinear_max_steps_reached,
+        carry["result"],
+    )
+    r = _residual_fn(config)(y, (fixed, data))
+    cost = 0.5 * jnp.sum(r * r)
+    costs = carry["costs"] if carry["costs"].shape[0] > 1 else cost[None]
+    steps = carry["steps0"] + carry["steps"]
+    return _summary(config, y, fixed, data, result, steps, cost, costs, carry["best"])
+
+
+@functools.cache
+def compiled_segments(config: SolveConfig, segment: int):
+    """Jitted, batched ``(begin, advance, finish)`` of a segmented solve.
+
+    ``begin(y0s, fixed, data)`` explores and returns a carry (its ``"done"`` marks the
+    tables that stopped); ``advance(carry, fixed, data)`` runs up to ``segment`` more
+    steps; ``finish(carry, fixed, data)`` gives what ``compiled_solve`` gives. Every
+    argument has a leading table axis, which may differ between calls.
+    """
+    axes = (0, 0, DATA_AXES)
+    return (
+        jax.jit(jax.vmap(functools.partial(_begin_one, config), in_axes=axes)),
+        jax.jit(jax.vmap(functools.partial(_advance_one, config, segment), in_axes=axes)),
+        jax.jit(jax.vmap(functools.partial(_finish_one, config), in_axes=axes)),
+    )
 
 
 @functools.cache
