@@ -34,9 +34,8 @@ import numpy as np
 from jax import Array
 from jax.typing import ArrayLike
 
-from ._frame import check_directions, dirs_to_half_diff, half_diff_to_dirs
-from ._models import AbstractBRDF
-from ._safe import float_dtype
+from ._frame import dirs_to_half_diff, half_diff_to_dirs
+from ._models import AbstractBRDF, directions
 
 #: Cells along ``(theta_h, theta_d, phi_d)``.
 MERL_SHAPE = (90, 90, 180)
@@ -221,11 +220,7 @@ class MerlTable(AbstractBRDF):
 
     def __call__(self, wi: ArrayLike, wo: ArrayLike) -> Array:
         """``f(wi, wo)`` in sr^-1, shape ``(..., 3)``, by nearest-cell lookup."""
-        check_directions("wi", wi)
-        check_directions("wo", wo)
-        dtype = float_dtype(wi, wo)
-        wi = jnp.asarray(wi, dtype)
-        wo = jnp.asarray(wo, dtype)
+        wi, wo = directions(wi, wo)
         return _lookup(self.table, wi, wo)
 
     def _eval(self, g):  # pragma: no cover - __call__ is overridden; lookup needs full vectors

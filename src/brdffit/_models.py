@@ -83,6 +83,17 @@ def _choice(api: str, name: str, value: str, allowed: tuple[str, ...]) -> str:
     return value
 
 
+def directions(wi: ArrayLike, wo: ArrayLike) -> tuple[Array, Array]:
+    """Check that ``wi`` and ``wo`` are ``(..., 3)`` and cast both to their common float dtype.
+
+    The one entry check of every BRDF call (analytic models and measured tables).
+    """
+    check_directions("wi", wi)
+    check_directions("wo", wo)
+    dtype = float_dtype(wi, wo)
+    return jnp.asarray(wi, dtype), jnp.asarray(wo, dtype)
+
+
 class AbstractBRDF(eqx.Module):
     """Base class: validates directions, applies the horizon mask, fixes the dtype.
 
@@ -95,12 +106,8 @@ class AbstractBRDF(eqx.Module):
 
     def __call__(self, wi: ArrayLike, wo: ArrayLike) -> Array:
         """``f(wi, wo)`` in sr^-1, shape ``(..., C)``, without the cosine factor."""
-        check_directions("wi", wi)
-        check_directions("wo", wo)
-        dtype = float_dtype(wi, wo)
-        wi = jnp.asarray(wi, dtype)
-        wo = jnp.asarray(wo, dtype)
-        params = jax.tree_util.tree_map(lambda p: jnp.asarray(p, dtype), self)
+        wi, wo = directions(wi, wo)
+        params = jax.tree_util.tree_map(lambda p: jnp.asarray(p, wi.dtype), self)
         return params._eval(_Geometry.of(wi, wo))
 
     @abc.abstractmethod
