@@ -31,7 +31,7 @@ from ._init import starts
 from ._metrics import METRICS, check_metric
 from ._parameters import ModelSpec, model_options, model_values
 from ._result import FitResult
-from ._solve import SolveConfig, check_solver, compiled_guess, compiled_solve, data_scale
+from ._solve import SolveConfig, check_solver, compiled_guess, compiled_solve
 from ._transform import to_unconstrained
 
 _COVARIANCES = ("sandwich", "classic")
@@ -66,7 +66,7 @@ def precision(dtype):
 def _tolerances(dtype) -> tuple[float, float]:
     """``(rtol, atol)`` of the Cauchy termination; residuals are scaled to RMS 1."""
     if np.dtype(dtype) == np.float64:
-        return 1e-10, 1e-12
+        return 1e-8, 1e-10
     return 1e-5, 1e-6
 
 
@@ -186,10 +186,10 @@ def prepare(
 
     # the fit domain
     wi, wo = np.asarray(samples.wi, np.float64), np.asarray(samples.wo, np.float64)
-    ti = np.degrees(np.arccos(np.clip(wi[:, 2], -1, 1)))
-    to = np.degrees(np.arccos(np.clip(wo[:, 2], -1, 1)))
-    tol = 1e-9  # degrees; a table on an exact 80° grid line stays in
-    keep = (ti <= max_theta + tol) & (to <= max_theta + tol) & (wi[:, 2] > 0) & (wo[:, 2] > 0)
+    # theta <= max_theta as a cosine bound; the 1e-9° slack keeps a table on an exact
+    # 80° grid line in
+    cos_max = max(np.cos(np.radians(float(max_theta) + 1e-9)), 0.0)
+    keep = (wi[:, 2] >= cos_max) & (wo[:, 2] >= cos_max) & (wi[:, 2] > 0) & (wo[:, 2] > 0)
     if weight is None:
         weight = np.ones(len(values))
     wi, wo, values, weight = wi[keep], wo[keep], values[keep], weight[keep]
@@ -212,7 +212,8 @@ def prepare(
 
     dtype = _resolve_dtype(dtype, np.asarray(samples.values))
     rtol, atol = _tolerances(dtype)
-    config = SolveConfig(spec, free, solver, int(max_steps), rtol, atol)
+    normal = np.dtype(dtype) == np.float64
+    config = SolveConfig(spec, free, solver, int(max_steps), rtol, atol, normal_equations=normal)
     data = {
         "wi": wi.astype(dtype),
         "wo": wo.astype(dtype),
@@ -234,11 +235,10 @@ def prepare(
     )
 
 
-def with_scale(problem: Problem, data: dict) -> dict:
-    """Add the residual scale (see :func:`data_scale`) to a data dict."""
-    scale = data_scale(problem.metric, data["values"], data["wi"][:, 2], data["weight"])
+def device_data(problem: Problem, data: dict) -> dict:
+    """The device arrays of a data dict, with the metric as a run-time index."""
     metric = jnp.asarray(METRICS.index(problem.metric), jnp.int32)
-    return {**data, "scale": jnp.asarray(scale, problem.dtype), "metric": metric}
+    return {**{k: jnp.asarray(v) for k, v in data.items()}, "metric": metric}
 
 
 def start_points(problem: Problem, guessed: dict) -> tuple[dict, dict]:
@@ -371,7 +371,7 @@ def fit(
     )
     t0 = time.perf_counter()
     with precision(problem.dtype):
-        data = with_scale(problem, {k: jnp.asarray(v) for k, v in problem.data.items()})
+        data = device_data(problem, problem.data)
         if set(problem.config.spec.fitted_names) <= set(problem.init):
             guessed = {}  # every start value given: no guess needed
         else:

@@ -21,6 +21,8 @@ The guess (:func:`guess`, jittable, masked so that padded samples are ignored):
    samples pin ``ks F0``, those at larger ``theta_d`` the rise of ``F`` and hence
    ``eta``. For the coupled form ``ks`` is then limited to ``[0.02, 0.98]`` (a
    start, not a fitted value, so this is not clipping of a fitted parameter).
+   Tables of more than 4096 samples run this grid on 4096 of them: the 1024 with
+   the largest specular excess and 3072 at an even stride (:func:`_grid_subset`).
 
 :func:`starts` turns one guess into ``multistart`` starting points: the first is
 the guess; the others scale the width (``m`` or the shininess) by factors from
@@ -41,6 +43,8 @@ from ._parameters import ModelSpec
 
 _M_GRID = (0.5, 0.6, 0.7, 0.85, 1.0, 1.2, 1.45, 1.7, 2.0)
 _ETA_GRID = tuple(1.0 + np.geomspace(0.01, 200.0, 28))
+#: Samples the grid search uses on large tables: the brightest, and an even stride.
+_GRID_BRIGHT, _GRID_STRIDED = 1024, 3072
 
 
 def _masked_median(values, mask):
@@ -91,6 +95,10 @@ def guess(spec: ModelSpec, wi, wo, values, valid) -> dict:
     # for each (width, eta) the model's unit lobe u (kd = 0, ks = 1) is evaluated and
     # (kd, ks) per channel solve the linear least squares f ~ kd/pi + ks u under
     # cos_i weighting; the grid point with the smallest residual wins.
+    # on large tables the grid runs on a subset: the highlight's brightest samples and
+    # an even stride through all of them
+    sub = _grid_subset(jnp.where(valid, s, -jnp.inf), wi.shape[0])
+    wi, wo, values, valid, ci = wi[sub], wo[sub], values[sub], valid[sub], ci[sub]
     wsq = jnp.where(valid, ci * ci, 0.0)
 
     def score(width, eta):
@@ -119,7 +127,8 @@ def guess(spec: ModelSpec, wi, wo, values, valid) -> dict:
         widths = jnp.maximum(base, 1.0) / jnp.asarray(_M_GRID, dtype) ** 2
         etas = jnp.ones((1,), dtype)
     ww, ee = jnp.meshgrid(widths, etas, indexing="ij")
-    ss, kds, kss = jax.vmap(score)(ww.reshape(-1), ee.reshape(-1))
+    # one grid point after another: (grid, N) intermediates would not stay in cache
+    ss, kds, kss = jax.lax.map(lambda a: score(*a), (ww.reshape(-1), ee.reshape(-1)))
     best = jnp.argmin(ss)
     found = jnp.isfinite(ss[best])
     ks = jnp.where(found, kss[best], 1e-3 * jnp.ones_like(kd))
@@ -133,6 +142,20 @@ def guess(spec: ModelSpec, wi, wo, values, valid) -> dict:
     if spec.coupled:
         return {"ks": jnp.clip(ks, 0.02, 0.98), "m": width, "eta": eta}
     return {"kd": kd, "ks": ks, "m": width, "eta": eta}
+
+
+def _grid_subset(excess, n: int):
+    """Indices of the samples the grid search of step 3 uses (all of them up to 4096).
+
+    Beyond that: the 1024 with the largest specular ``excess`` (the highlight, which a
+    sharp lobe confines to a few samples) and 3072 at an even stride through the table
+    (the diffuse level); a sample may appear in both.
+    """
+    if n <= _GRID_BRIGHT + _GRID_STRIDED:
+        return jnp.arange(n)
+    bright = jax.lax.top_k(excess, _GRID_BRIGHT)[1]
+    strided = jnp.asarray(np.linspace(0, n - 1, _GRID_STRIDED).round().astype(np.int32))
+    return jnp.concatenate([bright, strided])
 
 
 def _unit_lobe(spec: ModelSpec, width, eta):

@@ -26,7 +26,7 @@ import jax.numpy as jnp
 import numpy as np
 from tqdm.auto import tqdm
 
-from ._fit import make_result, precision, prepare, start_points, with_scale
+from ._fit import device_data, make_result, precision, prepare, start_points
 from ._result import FitResult
 from ._solve import compiled_guess, compiled_segments
 
@@ -145,9 +145,7 @@ def _solve_chunk(problems, c, chunk_size, n_max, guess_fn, solve_fns) -> list[di
     """Solve chunk ``c``; returns the host outputs of its real (not filler) tables."""
     chunk = problems[c * chunk_size : (c + 1) * chunk_size]
     filled = chunk + [chunk[-1]] * (chunk_size - len(chunk))  # one shape for every chunk
-    datas = [
-        with_scale(p, {k: jnp.asarray(v) for k, v in _pad(p.data, n_max).items()}) for p in filled
-    ]
+    datas = [device_data(p, _pad(p.data, n_max)) for p in filled]
     data = {k: jnp.stack([d[k] for d in datas]) for k in datas[0] if k != "metric"}
     data["metric"] = datas[0]["metric"]  # one metric for all tables (unbatched)
     names = set(filled[0].config.spec.fitted_names)

@@ -15,11 +15,12 @@ from dataclasses import dataclass
 import equinox as eqx
 import jax
 import jax.numpy as jnp
+import lineax as lx
 import optimistix as optx
 from jax.flatten_util import ravel_pytree
 
 from ._init import guess
-from ._metrics import residual_switch, transform_data
+from ._metrics import METRICS, residual_switch, transform_data
 from ._parameters import ModelSpec
 from ._uncertainty import covariances
 
@@ -39,7 +40,15 @@ def check_solver(solver: str) -> str:
 
 @dataclass(frozen=True)
 class SolveConfig:
-    """Everything static about a solve (hashable: it keys the compile cache)."""
+    """Everything static about a solve (hashable: it keys the compile cache).
+
+    ``normal_equations`` selects the linear solve of each step: ``lineax.Normal(
+    lineax.Cholesky())`` (solve ``J^T J x = J^T r``) when true, ``lineax.QR()`` of ``J``
+    otherwise. The normal equations square the condition number of ``J``; in float64
+    that leaves ample digits for a step of an iterative solve and costs a Cholesky of a
+    ``p x p`` matrix instead of a QR of an ``n x p`` one, so float64 fits use them and
+    float32 fits keep QR.
+    """
 
     spec: ModelSpec
     free: tuple[str, ...]
@@ -47,7 +56,14 @@ class SolveConfig:
     max_steps: int
     rtol: float
     atol: float
+    normal_equations: bool = False
     explore_steps: int = 8
+
+
+def make_solver(config: SolveConfig):
+    """The optimistix solver of ``config``."""
+    linear = lx.Normal(lx.Cholesky()) if config.normal_equations else lx.QR()
+    return SOLVERS[config.solver](rtol=config.rtol, atol=config.atol, linear_solver=linear)
 
 
 def _residual_fn(config: SolveConfig):
@@ -64,7 +80,7 @@ def _residual_fn(config: SolveConfig):
 
 
 def _run(config: SolveConfig, fn, fixed, data):
-    solver = SOLVERS[config.solver](rtol=config.rtol, atol=config.atol)
+    solver = make_solver(config)
 
     def run(y0, steps):
         sol = optx.least_squares(fn, solver, y0, args=(fixed, data), max_steps=steps, throw=False)
@@ -150,13 +166,13 @@ def _summary(config, y, fixed, data, result, steps, cost, costs, best) -> dict:
 
 #: Batch axes of the data dict in batched solves: the metric is shared by all tables
 #: (unbatched, so that only its branch of the metric switch runs).
-DATA_AXES = {"wi": 0, "wo": 0, "values": 0, "weight": 0, "scale": 0, "metric": None}
+DATA_AXES = {"wi": 0, "wo": 0, "values": 0, "weight": 0, "metric": None}
 
 
 @functools.cache
 def compiled_solve(config: SolveConfig, batched: bool):
     """The jitted solve for ``config``; ``batched`` adds a leading material axis."""
-    fn = functools.partial(_solve_one, config)
+    fn = _scaled(functools.partial(_solve_one, config))
     return jax.jit(jax.vmap(fn, in_axes=(0, 0, DATA_AXES)) if batched else fn)
 
 
@@ -169,7 +185,7 @@ def compiled_solve(config: SolveConfig, batched: bool):
 
 def _stepper(config: SolveConfig, y, fixed, data):
     """``(solver, fn, args, init)``: the pieces of one least-squares iteration at ``y``."""
-    solver = SOLVERS[config.solver](rtol=config.rtol, atol=config.atol)
+    solver = make_solver(config)
     residual = _residual_fn(config)
     args = (fixed, data)
     # as optx.least_squares wraps it: (out, aux) with aux None, closure-converted
@@ -265,11 +281,12 @@ def compiled_segments(config: SolveConfig, segment: int):
     argument has a leading table axis, which may differ between calls.
     """
     axes = (0, 0, DATA_AXES)
-    return (
-        jax.jit(jax.vmap(functools.partial(_begin_one, config), in_axes=axes)),
-        jax.jit(jax.vmap(functools.partial(_advance_one, config, segment), in_axes=axes)),
-        jax.jit(jax.vmap(functools.partial(_finish_one, config), in_axes=axes)),
+    parts = (
+        functools.partial(_begin_one, config),
+        functools.partial(_advance_one, config, segment),
+        functools.partial(_finish_one, config),
     )
+    return tuple(jax.jit(jax.vmap(_scaled(f), in_axes=axes)) for f in parts)
 
 
 @functools.cache
@@ -282,13 +299,27 @@ def compiled_guess(spec: ModelSpec, batched: bool):
     return jax.jit(jax.vmap(fn, in_axes=(DATA_AXES,)) if batched else fn)
 
 
-def data_scale(metric: str, values, cos_i, weight):
+def data_scale(data: dict):
     """RMS of the metric's image of the data: residuals are divided by it (jittable).
 
     The solution and both covariance forms are invariant to this scale; it only
-    makes the absolute tolerance ``atol`` relative to the data.
+    makes the absolute tolerance ``atol`` relative to the data. The metric is the
+    run-time index ``data["metric"]``.
     """
-    img = transform_data(metric, values, cos_i) * weight[:, None]
-    used = (weight > 0)[:, None]
+    branches = [lambda v, c, m=m: transform_data(m, v, c) for m in METRICS]
+    img = jax.lax.switch(data["metric"], branches, data["values"], data["wi"][:, 2])
+    img = img * data["weight"][:, None]
+    used = (data["weight"] > 0)[:, None]
     ms = jnp.sum(jnp.where(used, img * img, 0.0)) / jnp.maximum(jnp.sum(used), 1)
     return jnp.where(ms > 0, jnp.sqrt(ms), 1.0)
+
+
+def _scaled(fn):
+    """``fn(..., data)`` with ``data["scale"]`` (see :func:`data_scale`) added first."""
+
+    @functools.wraps(fn)
+    def wrapped(*args):
+        *rest, data = args
+        return fn(*rest, {**data, "scale": data_scale(data)})
+
+    return wrapped
