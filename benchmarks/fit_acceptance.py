@@ -58,7 +58,9 @@ def main() -> int:
     ap = argparse.ArgumentParser()
     ap.add_argument("--limit", type=int, default=None, help="only the first K materials")
     ap.add_argument("--n", type=int, default=20000, help="samples per material")
-    ap.add_argument("--chunk", type=int, default=8, help="fit_many chunk size")
+    ap.add_argument(
+        "--chunk", type=int, default=None, help="fit_many chunk size (default: its own choice)"
+    )
     ap.add_argument("--out", default=os.path.join(HERE, "results", "fit_acceptance.md"))
     args = ap.parse_args()
 
@@ -131,7 +133,8 @@ def main() -> int:
 
     flush()
     # ---- batching ---------------------------------------------------------------------
-    brdffit.fit_many(clean[: args.chunk], model_options=opts, chunk_size=args.chunk)  # warm-up
+    warm = clean[: args.chunk or 4]
+    brdffit.fit_many(warm, model_options=opts, chunk_size=args.chunk)  # warm-up
     t = time.perf_counter()
     many = brdffit.fit_many(clean, model_options=opts, chunk_size=args.chunk, progress=True)
     t_many = time.perf_counter() - t
@@ -147,7 +150,8 @@ def main() -> int:
     lines += [
         "## Batching",
         "",
-        f"- `fit_many` (chunks of {args.chunk}) vs one-at-a-time: largest relative parameter "
+        f"- `fit_many` ({f'chunks of {args.chunk}' if args.chunk else 'default chunks'}, "
+        f"{os.cpu_count()} workers) vs one-at-a-time: largest relative parameter "
         f"difference **{diff:.1e}**.",
         f"- wall time after compilation: one at a time {t_single:.1f} s (again right after "
         f"fit_many: {t_single2:.1f} s), fit_many {t_many:.1f} s: ratio "

@@ -204,10 +204,20 @@ def main() -> int:
         cost(to_x({k: np.broadcast_to(r.params[k], np.shape(st[k])) for k in st}), s)
         for r, st, s in zip(res, starts, tabs, strict=True)
     )
+
+    def ours_loop():
+        return [
+            brdffit.fit(s, init=st, multistart=1, model_options=opts)
+            for s, st in zip(tabs, starts, strict=True)
+        ]
+
+    brdffit.fit(tabs[0], init=starts[0], multistart=1, model_options=opts)  # compile
+    t_loop, _ = best_of(ours_loop, 1)  # every table has the same domain size
     row = {
         "case": f"{n_batch} materials x 2000 samples",
         "ours": t_ours,
         "ours_cold": t_cold,
+        "ours_loop": t_loop,
         "cost_ours": cost_ours,
         "conv": all(r.converged for r in res),
     }
@@ -243,6 +253,12 @@ def main() -> int:
         )
     lines.append("")
     lines.append("The batch row's scipy times are one pass (a loop over the tables).")
+    batch = rows[-1]
+    lines.append(
+        f"The same {batch['case']} with a loop of `brdffit.fit` (one pass, after "
+        f"compilation): {batch['ours_loop']:.3f} s, i.e. fit_many is "
+        f"{batch['ours_loop'] / batch['ours']:.2f}x the loop's speed."
+    )
     lines += [
         "",
         'brdffit with `solver="dogleg"` (optimistix Dogleg), same start, single fits:',

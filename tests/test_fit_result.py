@@ -89,10 +89,12 @@ def test_result_reports_rmse_both_units(result):
     assert "±" in result.summary()
 
 
-def test_fit_many_agrees_with_fit(table):
+@pytest.mark.parametrize("workers", [1, 2])
+def test_fit_many_agrees_with_fit(table, workers):
     others = [measure(ngan("alumina-oxide")), measure(ngan("black-soft-plastic"))]
     tables = [table] + others
-    many = brdffit.fit_many(tables, multistart=1, chunk_size=2)  # 2 chunks: padding reused
+    # 2 chunks: padding reused; with 2 workers they run at once and return in order
+    many = brdffit.fit_many(tables, multistart=1, chunk_size=2, workers=workers)
     assert len(many) == 3
     for s, r in zip(tables, many, strict=True):
         one = brdffit.fit(s, multistart=1)
@@ -100,3 +102,8 @@ def test_fit_many_agrees_with_fit(table):
             # the batched solve runs the same steps; only summation order differs
             assert_allclose(r.params[k], one.params[k], rtol=1e-6)
         assert r.converged == one.converged
+
+
+def test_fit_many_rejects_zero_workers(table):
+    with pytest.raises(ValueError, match="workers"):
+        brdffit.fit_many([table], workers=0)

@@ -4,8 +4,10 @@ Tables are cut to their fit domains, padded to one sample count with
 zero-weight rows (which contribute nothing to the residual, the guess or the
 statistics), stacked, and solved in chunks of equal shape, so one compilation
 serves every chunk. The last chunk is filled up with copies whose results are
-dropped. A progress bar (tqdm, stderr) runs over the chunks when there is more
-than one.
+dropped. ``workers`` threads solve chunks at the same time (by default one per
+core on a CPU backend, where chunks are kept small, and one on an accelerator,
+where a chunk is as large as memory allows). A progress bar (tqdm, stderr) runs
+over the tables when there is more than one chunk.
 
 A vmapped while-loop runs every table until the slowest one stops, so phase 2
 of the solve (the best start running to convergence) goes in segments of
@@ -18,8 +20,10 @@ of one uninterrupted solve; only the wasted lockstep steps are saved.
 
 from __future__ import annotations
 
+import os
 import sys
 import time
+from concurrent.futures import ThreadPoolExecutor, as_completed
 
 import jax
 import jax.numpy as jnp
@@ -32,7 +36,11 @@ from ._solve import compiled_guess, compiled_segments
 
 #: Rough bytes per padded sample, residual channel, parameter and start that one solve holds.
 _BYTES_PER_ENTRY = 8 * 4
-_CHUNK_BYTES = 512 * 2**20
+#: Memory one chunk may hold: on an accelerator, as much as is useful; on a CPU, little,
+#: since a batch whose Jacobians leave the cache runs slower per table than a small one
+#: (measured: 8 tables x 16.5k samples took 1.7x the time per table of 1 table).
+_CHUNK_BYTES = {"cpu": 64 * 2**20}
+_CHUNK_BYTES_ACCELERATOR = 512 * 2**20
 #: Tables per chunk at most; a chunk's tables start together and are re-packed
 #: between segments, so a table that needs max_steps holds up only its own batch.
 _MAX_CHUNK = 32
@@ -62,6 +70,7 @@ def fit_many(
     model="cook-torrance",
     *,
     chunk_size: int | None = None,
+    workers: int | None = None,
     progress: bool | None = None,
     **kwargs,
 ) -> list[FitResult]:
@@ -76,9 +85,13 @@ def fit_many(
     Args:
         samples_list: a sequence of :class:`brdffit.Samples` with the same channels.
         model, **kwargs: as for :func:`brdffit.fit` (``init`` may be a list, one per table).
-        chunk_size: tables solved together (default: at most 32, and as many as fit in
-            about 512 MiB).
-        progress: show a progress bar over chunks (default: when there are several).
+        chunk_size: tables solved together (default: at most 32, as many as fit in
+            about 64 MiB on a CPU or 512 MiB on an accelerator, and on a CPU no more than
+            leave a chunk for every worker).
+        workers: chunks solved at the same time, each from its own thread (default: the
+            CPU count on a CPU backend, 1 on an accelerator). XLA runs each solve on the
+            thread that launched it, so on a CPU the workers use the other cores.
+        progress: show a progress bar over tables (default: when there are several chunks).
 
     Returns:
         A list of :class:`FitResult`, in the order of ``samples_list``. ``seconds`` of
@@ -111,10 +124,18 @@ def fit_many(
     config = problems[0].config
     n_max = max(p.data["values"].shape[0] for p in problems)
     n_ch = problems[0].data["values"].shape[1]
+    backend = jax.default_backend()
+    if workers is None:
+        workers = (os.cpu_count() or 1) if backend == "cpu" else 1
+    workers = int(workers)
+    if workers < 1:
+        raise ValueError(f"`fit_many(workers=...)` must be >= 1, got {workers}.")
     if chunk_size is None:
         per_table = n_max * n_ch * max(config.spec.n_params, 1) * problems[0].multistart
-        by_memory = _CHUNK_BYTES // (per_table * _BYTES_PER_ENTRY)
-        chunk_size = max(1, min(len(problems), _MAX_CHUNK, by_memory))
+        budget = _CHUNK_BYTES.get(backend, _CHUNK_BYTES_ACCELERATOR)
+        by_memory = budget // (per_table * _BYTES_PER_ENTRY)
+        by_workers = -(-len(problems) // workers) if backend == "cpu" else len(problems)
+        chunk_size = max(1, min(len(problems), _MAX_CHUNK, by_memory, by_workers))
     chunk_size = int(chunk_size)
     n_chunks = -(-len(problems) // chunk_size)
     if progress is None:
@@ -123,13 +144,20 @@ def fit_many(
     t0 = time.perf_counter()
     guess_fn = compiled_guess(config.spec, True)
     solve_fns = compiled_segments(config, _SEGMENT_STEPS)
-    outs = []
+
+    def solve(c):
+        with precision(problems[0].dtype):  # thread-local: entered in the worker
+            return _solve_chunk(problems, c, chunk_size, n_max, guess_fn, solve_fns)
+
+    by_chunk = {}
     bar = tqdm(total=len(problems), disable=not progress, file=sys.stderr, desc="fit_many")
-    for c in range(n_chunks):
-        with precision(problems[0].dtype):
-            outs += _solve_chunk(problems, c, chunk_size, n_max, guess_fn, solve_fns)
-        bar.update(min(chunk_size, len(problems) - c * chunk_size))
+    with ThreadPoolExecutor(max_workers=min(workers, n_chunks)) as pool:
+        futures = {pool.submit(solve, c): c for c in range(n_chunks)}
+        for future in as_completed(futures):
+            by_chunk[futures[future]] = future.result()
+            bar.update(len(by_chunk[futures[future]]))
     bar.close()
+    outs = [o for c in range(n_chunks) for o in by_chunk[c]]
     seconds = (time.perf_counter() - t0) / len(problems)
     results = [make_result(p, o, seconds) for p, o in zip(problems, outs, strict=True)]
     if throw:
