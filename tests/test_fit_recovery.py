@@ -8,7 +8,7 @@ from helpers import assert_allclose
 import brdffit
 
 # Noise-free data and float64: the optimum is the truth; 1e-6 leaves room for the
-# termination tolerance (rtol 1e-10 on the scaled residual) on ill-conditioned m/eta.
+# termination tolerance (rtol 1e-8 on the scaled residual) on ill-conditioned m/eta.
 RTOL = 1e-6
 
 
@@ -55,11 +55,13 @@ def test_each_metric_recovers(metric):
 
 
 def test_multistart_keeps_the_best_start():
+    # 1 % noise keeps the costs far above the rounding floor (noise-free ones are ~1e-24,
+    # where "no worse than the best start" would compare rounding errors)
     truth = ngan("alumina-oxide")
-    res = brdffit.fit(measure(truth), multistart=3)
+    res = brdffit.fit(measure(truth, noise=0.01), multistart=3)
     assert res.start_costs.shape == (3,)
     assert res.cost <= np.min(res.start_costs) * (1 + 1e-9)
-    assert max_rel_error(res, truth) < RTOL
+    assert max_rel_error(res, truth) < 0.05
 
 
 def test_model_object_gives_options_start_and_fixed_value():

@@ -60,10 +60,24 @@ class SolveConfig:
     explore_steps: int = 8
 
 
+#: Levenberg-Marquardt's trust-region update: optimistix's ``ClassicalTrustRegion`` with
+#: the damping cut 10x (not 3.5x) after a step whose actual reduction is at least half
+#: (not 99 %) of the predicted one, and raised 10x (not 4x) after a rejected step.
+#: optimistix damps with ``lambda I``, and the columns of ``J`` differ by 100x (``kd``
+#: against ``m``), so with the stock constants the weak directions crept for many steps:
+#: on 29 Ngan materials at 1e4 samples this took 414 steps in all instead of 605, to the
+#: same costs.
+LM_TRUST_REGION = {"high_cutoff": 0.5, "high_constant": 10.0, "low_constant": 0.1}
+
+
 def make_solver(config: SolveConfig):
     """The optimistix solver of ``config``."""
     linear = lx.Normal(lx.Cholesky()) if config.normal_equations else lx.QR()
-    return SOLVERS[config.solver](rtol=config.rtol, atol=config.atol, linear_solver=linear)
+    solver = SOLVERS[config.solver](rtol=config.rtol, atol=config.atol, linear_solver=linear)
+    if config.solver == "levenberg-marquardt":
+        search = optx.ClassicalTrustRegion(**LM_TRUST_REGION)
+        solver = eqx.tree_at(lambda s: s.search, solver, search)
+    return solver
 
 
 def _residual_fn(config: SolveConfig):
