@@ -182,18 +182,25 @@ _ETA = (1.0, 1.0, 1.0, 3.0, 1 / 3, 1.0, 1.0, 2.0, 0.5, 1.0, 1.0, 3.0, 1 / 3, 0.5
 def starts(spec: ModelSpec, phys: dict, n: int) -> list[dict]:
     """``n`` physical starting points around ``phys`` (host arrays); the first is ``phys``."""
     phys = {k: np.asarray(v, np.float64) for k, v in phys.items()}
-    out = []
+    factors = []
     for k in range(n):
         wf, ef = _WIDTH[k % len(_WIDTH)], _ETA[k % len(_ETA)]
         if k >= len(_WIDTH):  # beyond the table: a deterministic spread
             rng = np.random.default_rng(k)
             wf, ef = float(np.exp(rng.normal(0, 0.5))), float(np.exp(rng.normal(0, 0.8)))
+        factors.append((wf, ef))
+    if spec.name == "cook-torrance":
+        etas = np.stack([1.0 + (phys["eta"] - 1.0) * ef for _, ef in factors])
+        # F0 of every start's eta and of the guess's, in one call
+        f0 = np.asarray(f0_from_eta(np.concatenate([etas, phys["eta"][None]])))
+    out = []
+    for k, (wf, ef) in enumerate(factors):
         p = dict(phys)
-        if spec.name == "cook-torrance":
-            m = phys["m"] * wf
-            eta = 1.0 + (phys["eta"] - 1.0) * ef
-            gain = wf * wf * np.asarray(f0_from_eta(phys["eta"])) / np.asarray(f0_from_eta(eta))
-            p["m"], p["eta"] = m, eta
+        if k == 0:
+            pass  # the guess itself
+        elif spec.name == "cook-torrance":
+            gain = wf * wf * f0[-1] / f0[k]
+            p["m"], p["eta"] = phys["m"] * wf, etas[k]
             if spec.coupled:
                 p["ks"] = np.clip(phys["ks"] * np.mean(gain), 0.02, 0.98)
             else:
