@@ -93,24 +93,30 @@ def _residual_fn(config: SolveConfig):
     return fn
 
 
-def _run(config: SolveConfig, fn, fixed, data):
-    solver = make_solver(config)
+@functools.partial(jax.jit, static_argnums=0)
+def _solve_from(config: SolveConfig, y0: dict, fixed: dict, data: dict, limit):
+    """Up to ``limit`` (a run-time number) solver steps from ``y0``.
 
-    def run(y0, steps):
-        sol = optx.least_squares(fn, solver, y0, args=(fixed, data), max_steps=steps, throw=False)
-        r = fn(sol.value, (fixed, data))
-        return sol.value, sol.result, sol.stats["num_steps"], 0.5 * jnp.sum(r * r)
-
-    return run
+    Returns ``(y, result, steps, cost)`` as ``optimistix.least_squares`` with
+    ``max_steps=limit`` would. It is jitted on its own so that the multistart
+    exploration (vmapped, ``limit = explore_steps``) and the final run
+    (``limit = max_steps``) share one trace: JAX batches the traced program for the
+    former instead of tracing the solver again, which halves the tracing time.
+    """
+    carry = _steps(config, _start(config, y0, fixed, data), fixed, data, limit)
+    y = carry["y"]
+    r = _residual_fn(config)(y, (fixed, data))
+    return y, _final_result(carry), carry["steps"], 0.5 * jnp.sum(r * r)
 
 
 def _explore(config: SolveConfig, y0s: dict, fixed: dict, data: dict):
     """Phase 1 of :func:`_solve_one`: ``(y_best, steps0, costs or None, best)``."""
-    run = _run(config, _residual_fn(config), fixed, data)
     n_starts = jax.tree_util.tree_leaves(y0s)[0].shape[0]
     explore = min(config.explore_steps, config.max_steps)
     if n_starts > 1 and explore > 0:
-        ys, _, steps0, costs = jax.vmap(lambda y0: run(y0, explore))(y0s)
+        ys, _, steps0, costs = jax.vmap(lambda y0: _solve_from(config, y0, fixed, data, explore))(
+            y0s
+        )
         ranked = jnp.where(jnp.isfinite(costs), costs, jnp.inf)
         best = jnp.argmin(ranked)
         y_best = jax.tree_util.tree_map(lambda a: a[best], ys)
@@ -129,9 +135,7 @@ def _solve_one(config: SolveConfig, y0s: dict, fixed: dict, data: dict) -> dict:
     ``S * max_steps`` while still letting every start compete.
     """
     y_best, steps0, costs, best = _explore(config, y0s, fixed, data)
-    y, result, steps1, cost = _run(config, _residual_fn(config), fixed, data)(
-        y_best, config.max_steps
-    )
+    y, result, steps1, cost = _solve_from(config, y_best, fixed, data, config.max_steps)
     if costs is None:
         costs = cost[None]
     return _summary(config, y, fixed, data, result, steps0 + steps1, cost, costs, best)
@@ -223,34 +227,22 @@ def _done(config: SolveConfig, carry: dict):
     return jnp.invert(running & (carry["steps"] < config.max_steps))
 
 
-def _begin_one(config: SolveConfig, y0s: dict, fixed: dict, data: dict) -> dict:
-    """Phase 1 (all starts explore) and the solver state of phase 2 at the best start."""
-    y_best, steps0, costs, best = _explore(config, y0s, fixed, data)
-    y = jax.tree_util.tree_map(jnp.asarray, y_best)
+def _start(config: SolveConfig, y, fixed: dict, data: dict) -> dict:
+    """The iteration state before the first step from ``y``: solver state and checks."""
+    y = jax.tree_util.tree_map(jnp.asarray, y)
     solver, fn, args, init = _stepper(config, y, fixed, data)
     state = init(y)
     terminate, result = _check(solver, fn, y, args, state)
-    carry = {
-        "y": y,
-        "state": eqx.partition(state, eqx.is_array)[0],
-        "terminate": terminate,
-        "result": result,
-        "steps": jnp.asarray(0),
-        "steps0": steps0,
-        # (1,) marks "no exploration": the final cost stands in, as in _solve_one
-        "costs": jnp.zeros(1, data["values"].dtype) if costs is None else costs,
-        "best": best,
-    }
-    return {**carry, "done": _done(config, carry)}
+    dynamic = eqx.partition(state, eqx.is_array)[0]
+    return {"y": y, "state": dynamic, "terminate": terminate, "result": result, "steps": 0}
 
 
-def _advance_one(config: SolveConfig, segment: int, carry: dict, fixed: dict, data: dict):
-    """Up to ``segment`` more phase-2 steps from ``carry`` (stopping at ``max_steps``)."""
+def _steps(config: SolveConfig, carry: dict, fixed: dict, data: dict, stop) -> dict:
+    """Solver steps from ``carry`` until it terminates or has taken ``stop`` steps in all."""
     solver, fn, args, init = _stepper(config, carry["y"], fixed, data)
     # the static part of the state (structure, jaxprs) is that of any init; its arrays
     # are unused and dropped by the compiler
     static = eqx.partition(init(carry["y"]), eqx.is_array)[1]
-    stop = jnp.minimum(carry["steps"] + segment, config.max_steps)
 
     def cond(c):
         y, steps, dynamic, terminate, result = c
@@ -265,23 +257,48 @@ def _advance_one(config: SolveConfig, segment: int, carry: dict, fixed: dict, da
 
     init_c = (carry["y"], carry["steps"], carry["state"], carry["terminate"], carry["result"])
     y, steps, dynamic, terminate, result = jax.lax.while_loop(cond, body, init_c)
-    new = {**carry, "y": y, "steps": steps, "state": dynamic}
-    new = {**new, "terminate": terminate, "result": result}
+    new = {"y": y, "steps": steps, "state": dynamic, "terminate": terminate, "result": result}
+    return {**carry, **new}
+
+
+def _final_result(carry: dict):
+    """The optimistix result of a finished iteration: max-steps if it did not terminate."""
+    return optx.RESULTS.where(
+        (carry["result"] == optx.RESULTS.successful) & jnp.invert(carry["terminate"]),
+        optx.RESULTS.nonlinear_max_steps_reached,
+        carry["result"],
+    )
+
+
+def _begin_one(config: SolveConfig, y0s: dict, fixed: dict, data: dict) -> dict:
+    """Phase 1 (all starts explore) and the solver state of phase 2 at the best start."""
+    y_best, steps0, costs, best = _explore(config, y0s, fixed, data)
+    carry = {
+        **_start(config, y_best, fixed, data),
+        "steps": jnp.asarray(0),
+        "steps0": steps0,
+        # (1,) marks "no exploration": the final cost stands in, as in _solve_one
+        "costs": jnp.zeros(1, data["values"].dtype) if costs is None else costs,
+        "best": best,
+    }
+    return {**carry, "done": _done(config, carry)}
+
+
+def _advance_one(config: SolveConfig, segment: int, carry: dict, fixed: dict, data: dict):
+    """Up to ``segment`` more phase-2 steps from ``carry`` (stopping at ``max_steps``)."""
+    stop = jnp.minimum(carry["steps"] + segment, config.max_steps)
+    new = _steps(config, carry, fixed, data, stop)
     return {**new, "done": _done(config, new)}
 
 
 def _finish_one(config: SolveConfig, carry: dict, fixed: dict, data: dict) -> dict:
     """The outputs of :func:`_solve_one` from a finished segmented solve."""
     y = carry["y"]
-    result = optx.RESULTS.where(
-        (carry["result"] == optx.RESULTS.successful) & jnp.invert(carry["terminate"]),
-        optx.RESULTS.nonlinear_max_steps_reached,
-        carry["result"],
-    )
     r = _residual_fn(config)(y, (fixed, data))
     cost = 0.5 * jnp.sum(r * r)
     costs = carry["costs"] if carry["costs"].shape[0] > 1 else cost[None]
     steps = carry["steps0"] + carry["steps"]
+    result = _final_result(carry)
     return _summary(config, y, fixed, data, result, steps, cost, costs, carry["best"])
 
 
