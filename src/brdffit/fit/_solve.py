@@ -1,10 +1,14 @@
 """The compiled solve: every multistart of one (or many) fits in one jitted call.
 
-``optimistix.least_squares`` runs under ``jax.vmap`` over the starting points
-(and, for :func:`brdffit.fit_many`, over materials as well); the start with the
-lowest final cost is kept, and its Jacobian gives the covariance. The compiled
-function is cached per :class:`SolveConfig` and input shape, so repeated fits
-of tables of one size compile once.
+An optimistix solver iterates under ``jax.vmap`` over the starting points (and,
+for :func:`brdffit.fit_many`, over materials as well); the start with the lowest
+final cost is kept, and its Jacobian gives the covariance. The iteration is
+optimistix's own (``solver.init`` / ``step`` / ``terminate``, as in
+``optimistix.least_squares``, with the same termination and result codes), driven
+by a ``lax.while_loop`` whose step limit is a run-time value, so that one traced
+program serves the exploration, the final run and the segments of ``fit_many``.
+The compiled function is cached per :class:`SolveConfig` and input shape, so
+repeated fits of tables of one size compile once.
 """
 
 from __future__ import annotations
@@ -194,11 +198,12 @@ def compiled_solve(config: SolveConfig, batched: bool):
     return jax.jit(jax.vmap(fn, in_axes=(0, 0, DATA_AXES)) if batched else fn)
 
 
-# Segmented solving (fit_many): phase 2 of _solve_one cut into segments of a few steps,
-# so that a batch can drop its finished tables between segments. The loop below is
-# optimistix's own iteration (``optimistix._iterate``: solver.init / step / terminate,
-# the same termination and result codes) with the solver state carried between calls,
-# so a table takes exactly the steps that ``optx.least_squares`` would take.
+# The iteration: optimistix's own (``optimistix._iterate``: solver.init / step /
+# terminate, the same termination and result codes) with the solver state in a carry,
+# so a solve takes exactly the steps that ``optx.least_squares`` would take (checked:
+# bit-identical parameters and iteration counts). _solve_from runs it in one go; for
+# fit_many, phase 2 is cut into segments of a few steps, so that a batch can drop its
+# finished tables between segments.
 
 
 def _stepper(config: SolveConfig, y, fixed, data):
