@@ -11,10 +11,12 @@ residual (f - f_ref) cos theta_i over theta_i, theta_o <= 80°, float64. Data:
 The start is the truth with m x 1.3, eta - 1 x 0.7, kd x 1.2, ks x 0.8.
 
 - brdffit: ``multistart=1`` and ``init=start``; "after compilation" is the best of
-  3 repeated calls, "incl. compilation" the first call in a fresh process state.
+  10 repeated calls up to 1e4 samples and of 3 above, "incl. compilation" the first
+  call in a fresh process state.
 - scipy: the numpy residual below (written here, independently of brdffit's
   kernels) with scipy's default 2-point finite-difference Jacobian;
-  ``ftol = xtol = gtol = 1e-10``; methods "lm" (MINPACK) and "trf". Best of 3.
+  ``ftol = xtol = gtol = 1e-10``; methods "lm" (MINPACK) and "trf". Best of as many
+  repeats as brdffit.
 - Final cost ``0.5 sum r^2`` is evaluated with the numpy residual for all three.
 - Batch case: 100 materials x 2e3 samples (the 86 Ngan materials plus 14 with
   perturbed parameters); brdffit uses one ``fit_many`` call, scipy a loop.
@@ -153,7 +155,9 @@ def main() -> int:
         t = time.perf_counter()
         ours_fit(s, start)
         t_cold = time.perf_counter() - t
-        t_ours, r = best_of(lambda s=s, start=start: ours_fit(s, start), reps)
+        # small cases take milliseconds: more repeats, so one noisy call does not decide
+        n_reps = reps if n > 10000 or args.quick else 10
+        t_ours, r = best_of(lambda s=s, start=start: ours_fit(s, start), n_reps)
         x_ours = to_x({k: np.broadcast_to(r.params[k], np.shape(start[k])) for k in start})
         row = {
             "case": f"1 fit, {n} samples",
@@ -163,11 +167,11 @@ def main() -> int:
             "conv": r.converged,
         }
         ours_fit(s, start, "dogleg")  # compile
-        t_dl, r = best_of(lambda s=s, start=start: ours_fit(s, start, "dogleg"), reps)
+        t_dl, r = best_of(lambda s=s, start=start: ours_fit(s, start, "dogleg"), n_reps)
         x_dl = to_x({k: np.broadcast_to(r.params[k], np.shape(start[k])) for k in start})
         row["dogleg"], row["cost_dogleg"] = t_dl, cost(x_dl, s)
         for method in ("lm", "trf"):
-            t_s, x = best_of(lambda s=s, start=start, m=method: scipy_fit(s, start, m), reps)
+            t_s, x = best_of(lambda s=s, start=start, m=method: scipy_fit(s, start, m), n_reps)
             row[method] = t_s
             row[f"cost_{method}"] = cost(x, s)
         rows.append(row)
@@ -236,7 +240,7 @@ def main() -> int:
         "# Fit speed: brdffit.fit vs scipy.optimize.least_squares",
         "",
         f"Machine: `os.cpu_count()` = {os.cpu_count()} (shared with other jobs, so timings "
-        f"are noisy; best of {reps}), jax {jax.__version__}, scipy {scipy.__version__}, "
+        f"are noisy; best of 10 or {reps}), jax {jax.__version__}, scipy {scipy.__version__}, "
         "float64, CPU, XLA_FLAGS=" + os.environ.get("XLA_FLAGS", "") + ".",
         "",
         (__doc__ or "").split("\n\n", 1)[1].strip(),
