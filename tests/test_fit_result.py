@@ -1,7 +1,9 @@
 """FitResult: JSON schema and round trip, convergence reporting, fit_many."""
 
 import json
+import threading
 
+import numpy as np
 import pytest
 from _fit_cases import measure, ngan
 from helpers import assert_allclose
@@ -107,3 +109,25 @@ def test_fit_many_agrees_with_fit(table, workers):
 def test_fit_many_rejects_zero_workers(table):
     with pytest.raises(ValueError, match="workers"):
         brdffit.fit_many([table], workers=0)
+
+
+def test_fit_many_float32_with_workers_finishes(table):
+    # float32 solves use QR, which deadlocked in XLA when two threads ran vmapped solves
+    # at once; fit_many runs them on one worker. Run in a daemon thread so a regression
+    # fails here instead of hanging the suite.
+
+    out = {}
+
+    def run():
+        out["res"] = brdffit.fit_many(
+            [table, table], dtype=np.float32, multistart=2, chunk_size=1, workers=2
+        )
+
+    worker = threading.Thread(target=run, daemon=True)
+    worker.start()
+    worker.join(timeout=300)
+    assert "res" in out, "fit_many(dtype=float32, workers=2) did not finish in 300 s"
+    one = brdffit.fit(table, dtype=np.float32, multistart=2)
+    for r in out["res"]:
+        assert r.params["m"].dtype == np.float64  # reported as float64 arrays
+        assert_allclose(r.params["m"], one.params["m"], rtol=1e-4)

@@ -90,7 +90,8 @@ def fit_many(
             leave a chunk for every worker).
         workers: chunks solved at the same time, each from its own thread (default: the
             CPU count on a CPU backend, 1 on an accelerator). On a CPU this puts the other
-            cores to work (measured 1.1-1.3x with 2 workers on 2 cores).
+            cores to work (measured 1.1-1.3x with 2 workers on 2 cores). float32 fits,
+            whose steps use a QR solve, always run on one worker (see the code).
         progress: show a progress bar over tables (default: when there are several chunks).
 
     Returns:
@@ -130,6 +131,12 @@ def fit_many(
     workers = int(workers)
     if workers < 1:
         raise ValueError(f"`fit_many(workers=...)` must be >= 1, got {workers}.")
+    if not config.normal_equations:
+        # QR solves (float32) run on one worker: two threads each running a vmapped
+        # optimistix solve with lineax.QR deadlocked in XLA (jax 0.10.2, CPU; seen with
+        # fit() from two threads too), while the normal-equation solves of float64 ran
+        # concurrently without trouble in every run
+        workers = 1
     if chunk_size is None:
         per_table = n_max * n_ch * max(config.spec.n_params, 1) * problems[0].multistart
         budget = _CHUNK_BYTES_CPU if backend == "cpu" else _CHUNK_BYTES_ACCELERATOR
