@@ -107,3 +107,9 @@ def residual_switch(index, f, f_ref, cos_i, weight) -> Array:
 def transform_data(metric: str, f_ref: ArrayLike, cos_i: ArrayLike) -> Array:
     """The metric's image of measured values (used for scaling and validity checks)."""
     return _transform(metric, jnp.asarray(f_ref), jnp.asarray(cos_i)[..., None])
+
+
+def transform_switch(index, f_ref, cos_i) -> Array:
+    """:func:`transform_data` with the metric chosen at run time, as :func:`residual_switch`."""
+    branches = [lambda a, c, m=m: transform_data(m, a, c) for m in METRICS]
+    return jax.lax.switch(index, branches, f_ref, cos_i)

@@ -24,7 +24,7 @@ import optimistix as optx
 from jax.flatten_util import ravel_pytree
 
 from ._init import guess
-from ._metrics import METRICS, residual_switch, transform_data
+from ._metrics import residual_switch, transform_switch
 from ._parameters import ModelSpec
 from ._uncertainty import covariances
 
@@ -109,8 +109,13 @@ def _solve_from(config: SolveConfig, y0: dict, fixed: dict, data: dict, limit):
     """
     carry = _steps(config, _start(config, y0, fixed, data), fixed, data, limit)
     y = carry["y"]
+    return y, _final_result(carry), carry["steps"], _cost(config, y, fixed, data)
+
+
+def _cost(config: SolveConfig, y, fixed: dict, data: dict):
+    """``0.5 sum r^2`` of the scaled residuals at ``y``."""
     r = _residual_fn(config)(y, (fixed, data))
-    return y, _final_result(carry), carry["steps"], 0.5 * jnp.sum(r * r)
+    return 0.5 * jnp.sum(r * r)
 
 
 def _explore(config: SolveConfig, y0s: dict, fixed: dict, data: dict):
@@ -299,8 +304,7 @@ def _advance_one(config: SolveConfig, segment: int, carry: dict, fixed: dict, da
 def _finish_one(config: SolveConfig, carry: dict, fixed: dict, data: dict) -> dict:
     """The outputs of :func:`_solve_one` from a finished segmented solve."""
     y = carry["y"]
-    r = _residual_fn(config)(y, (fixed, data))
-    cost = 0.5 * jnp.sum(r * r)
+    cost = _cost(config, y, fixed, data)
     costs = carry["costs"] if carry["costs"].shape[0] > 1 else cost[None]
     steps = carry["steps0"] + carry["steps"]
     result = _final_result(carry)
@@ -342,8 +346,7 @@ def data_scale(data: dict):
     makes the absolute tolerance ``atol`` relative to the data. The metric is the
     run-time index ``data["metric"]``.
     """
-    branches = [lambda v, c, m=m: transform_data(m, v, c) for m in METRICS]
-    img = jax.lax.switch(data["metric"], branches, data["values"], data["wi"][:, 2])
+    img = transform_switch(data["metric"], data["values"], data["wi"][:, 2])
     img = img * data["weight"][:, None]
     used = (data["weight"] > 0)[:, None]
     ms = jnp.sum(jnp.where(used, img * img, 0.0)) / jnp.maximum(jnp.sum(used), 1)
