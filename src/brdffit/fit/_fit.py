@@ -28,7 +28,7 @@ import optimistix as optx
 from .._models import AbstractBRDF
 from .._samples import Samples
 from ._init import starts
-from ._metrics import METRICS, check_metric
+from ._metrics import check_metric
 from ._parameters import ModelSpec, model_options, model_values
 from ._result import FitResult
 from ._solve import SolveConfig, check_solver, compiled_guess, compiled_solve
@@ -169,15 +169,15 @@ def prepare(
     if not free:
         raise ValueError("`fit(fixed=...)` holds every parameter; nothing is left to fit.")
 
-    # bad values
-    nan = np.isnan(values)
-    if nan.any():
-        row = int(np.argwhere(nan)[0, 0])
-        raise ValueError(
-            f"`fit(samples)`: values hold {int(nan.sum())} NaN (first at sample {row}); "
-            "mask invalid cells with Samples.select before fitting."
-        )
-    if not np.all(np.isfinite(values)):
+    # bad values (one pass when there are none)
+    if not np.isfinite(values).all():
+        nan = np.isnan(values)
+        if nan.any():
+            row = int(np.argwhere(nan)[0, 0])
+            raise ValueError(
+                f"`fit(samples)`: values hold {int(nan.sum())} NaN (first at sample {row}); "
+                "mask invalid cells with Samples.select before fitting."
+            )
         row = int(np.argwhere(~np.isfinite(values))[0, 0])
         raise ValueError(f"`fit(samples)`: values hold Inf (first at sample {row}).")
     weight = None if samples.weight is None else np.asarray(samples.weight, np.float64)
@@ -189,19 +189,21 @@ def prepare(
     # theta <= max_theta as a cosine bound; the 1e-9° slack keeps a table on an exact
     # 80° grid line in
     cos_max = max(np.cos(np.radians(float(max_theta) + 1e-9)), 0.0)
-    keep = (wi[:, 2] >= cos_max) & (wo[:, 2] >= cos_max) & (wi[:, 2] > 0) & (wo[:, 2] > 0)
+    lowest = np.minimum(wi[:, 2], wo[:, 2])
+    keep = (lowest >= cos_max) & (lowest > 0)
     if weight is None:
         weight = np.ones(len(values))
-    wi, wo, values, weight = wi[keep], wo[keep], values[keep], weight[keep]
+    if not keep.all():
+        wi, wo, values, weight = wi[keep], wo[keep], values[keep], weight[keep]
     used = weight > 0
-    n_used = int(used.sum())
+    n_used = int(np.count_nonzero(used))
     n_free = sum(int(np.prod(spec.shape(n))) for n in free)
     if n_used < n_free:
         raise ValueError(
             f"`fit(samples)`: {n_used} valid samples with theta_i, theta_o <= {max_theta:g}° "
             f"(of {len(samples)}), fewer than the {n_free} free parameters."
         )
-    if np.all(values[used] == 0):
+    if not np.any((values != 0) & used[:, None]):
         raise ValueError(
             "`fit(samples)`: every value in the fit domain is zero; there is nothing to fit."
         )
@@ -210,15 +212,17 @@ def prepare(
         if np.any(a[used] <= -1):
             raise ValueError("`fit(metric='log')` needs f cos theta_i > -1 for every sample.")
 
-    dtype = _resolve_dtype(dtype, np.asarray(samples.values))
+    dtype = _resolve_dtype(dtype, values)
     rtol, atol = _tolerances(dtype)
     normal = np.dtype(dtype) == np.float64
-    config = SolveConfig(spec, free, solver, int(max_steps), rtol, atol, normal_equations=normal)
+    config = SolveConfig(
+        spec, free, solver, int(max_steps), rtol, atol, metric=metric, normal_equations=normal
+    )
     data = {
-        "wi": wi.astype(dtype),
-        "wo": wo.astype(dtype),
-        "values": values.astype(dtype),
-        "weight": weight.astype(dtype),
+        "wi": wi.astype(dtype, copy=False),
+        "wo": wo.astype(dtype, copy=False),
+        "values": values.astype(dtype, copy=False),
+        "weight": weight.astype(dtype, copy=False),
     }
     return Problem(
         config=config,
@@ -233,12 +237,6 @@ def prepare(
         channels=tuple(samples.channels),
         dtype=dtype,
     )
-
-
-def device_data(problem: Problem, data: dict) -> dict:
-    """The device arrays of a data dict, with the metric as a run-time index."""
-    metric = jnp.asarray(METRICS.index(problem.metric), jnp.int32)
-    return {**{k: jnp.asarray(v) for k, v in data.items()}, "metric": metric}
 
 
 def start_points(problem: Problem, guessed: dict) -> tuple[dict, dict]:
@@ -371,7 +369,7 @@ def fit(
     )
     t0 = time.perf_counter()
     with precision(problem.dtype):
-        data = device_data(problem, problem.data)
+        data = problem.data  # host arrays: the compiled calls take them as they are
         if set(problem.config.spec.fitted_names) <= set(problem.init):
             guessed = {}  # every start value given: no guess needed
         else:

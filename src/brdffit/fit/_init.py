@@ -182,6 +182,8 @@ _ETA = (1.0, 1.0, 1.0, 3.0, 1 / 3, 1.0, 1.0, 2.0, 0.5, 1.0, 1.0, 3.0, 1 / 3, 0.5
 def starts(spec: ModelSpec, phys: dict, n: int) -> list[dict]:
     """``n`` physical starting points around ``phys`` (host arrays); the first is ``phys``."""
     phys = {k: np.asarray(v, np.float64) for k, v in phys.items()}
+    if n == 1:
+        return [phys]  # the guess alone (no F0 to compute)
     factors = []
     for k in range(n):
         wf, ef = _WIDTH[k % len(_WIDTH)], _ETA[k % len(_ETA)]

@@ -30,7 +30,7 @@ import jax.numpy as jnp
 import numpy as np
 from tqdm.auto import tqdm
 
-from ._fit import device_data, make_result, precision, prepare, start_points
+from ._fit import make_result, precision, prepare, start_points
 from ._result import FitResult
 from ._solve import compiled_guess, compiled_segments
 
@@ -180,9 +180,8 @@ def _solve_chunk(problems, c, chunk_size, n_max, guess_fn, solve_fns) -> list[di
     """Solve chunk ``c``; returns the host outputs of its real (not filler) tables."""
     chunk = problems[c * chunk_size : (c + 1) * chunk_size]
     filled = chunk + [chunk[-1]] * (chunk_size - len(chunk))  # one shape for every chunk
-    datas = [device_data(p, _pad(p.data, n_max)) for p in filled]
-    data = {k: jnp.stack([d[k] for d in datas]) for k in datas[0] if k != "metric"}
-    data["metric"] = datas[0]["metric"]  # one metric for all tables (unbatched)
+    datas = [_pad(p.data, n_max) for p in filled]
+    data = {k: np.stack([d[k] for d in datas]) for k in datas[0]}
     names = set(filled[0].config.spec.fitted_names)
     complete = all(names <= set(p.init) for p in filled)  # every start given: no guess
     guessed = None if complete else jax.device_get(guess_fn(data))
@@ -204,8 +203,6 @@ def _solve_segments(solve_fns, y0s, fixed, data, n_real) -> dict:
     """
     begin, advance, finish = solve_fns
     fixed = jax.tree_util.tree_map(jnp.asarray, fixed)
-    batched = {k: v for k, v in data.items() if k != "metric"}
-    metric = data["metric"]
     carry = begin(y0s, fixed, data)
     done = np.asarray(carry["done"]).copy()
     done[n_real:] = True  # filler copies: their results are dropped
@@ -215,8 +212,8 @@ def _solve_segments(solve_fns, y0s, fixed, data, n_real) -> dict:
         n = 1 << (len(active) - 1).bit_length()  # a power of two, so shapes repeat
         n = min(n, size)
         idx = np.concatenate([active, np.full(n - len(active), active[-1])])
-        sub_carry, sub_fixed, sub_data = _take((carry, fixed, batched), idx)
-        sub = advance(sub_carry, sub_fixed, {**sub_data, "metric": metric})
+        sub_carry, sub_fixed, sub_data = _take((carry, fixed, data), idx)
+        sub = advance(sub_carry, sub_fixed, sub_data)
         # the padding rows (repeats) are dropped: their index points past the end
         carry = _put(carry, np.where(np.arange(n) < len(active), idx, size), sub)
         done[active] = np.asarray(sub["done"])[: len(active)]

@@ -20,7 +20,6 @@ gradient stays finite at 0.
 
 from __future__ import annotations
 
-import jax
 import jax.numpy as jnp
 from jax import Array
 from jax.typing import ArrayLike
@@ -94,22 +93,6 @@ def residual(
     return r
 
 
-def residual_switch(index, f, f_ref, cos_i, weight) -> Array:
-    """:func:`residual` with the metric chosen at run time by ``index`` into :data:`METRICS`.
-
-    Under ``jit`` all metrics are compiled into one program and only the chosen
-    one runs, so changing the metric does not recompile the solve.
-    """
-    branches = [lambda a, b, c, w, m=m: residual(m, a, b, c, w) for m in METRICS]
-    return jax.lax.switch(index, branches, f, f_ref, cos_i, weight)
-
-
 def transform_data(metric: str, f_ref: ArrayLike, cos_i: ArrayLike) -> Array:
     """The metric's image of measured values (used for scaling and validity checks)."""
     return _transform(metric, jnp.asarray(f_ref), jnp.asarray(cos_i)[..., None])
-
-
-def transform_switch(index, f_ref, cos_i) -> Array:
-    """:func:`transform_data` with the metric chosen at run time, as :func:`residual_switch`."""
-    branches = [lambda a, c, m=m: transform_data(m, a, c) for m in METRICS]
-    return jax.lax.switch(index, branches, f_ref, cos_i)

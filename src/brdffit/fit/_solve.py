@@ -20,11 +20,12 @@ import equinox as eqx
 import jax
 import jax.numpy as jnp
 import lineax as lx
+import numpy as np
 import optimistix as optx
 from jax.flatten_util import ravel_pytree
 
 from ._init import guess
-from ._metrics import residual_switch, transform_switch
+from ._metrics import residual, transform_data
 from ._parameters import ModelSpec
 from ._uncertainty import covariances
 
@@ -46,7 +47,9 @@ def check_solver(solver: str) -> str:
 class SolveConfig:
     """Everything static about a solve (hashable: it keys the compile cache).
 
-    ``normal_equations`` selects the linear solve of each step: ``lineax.Normal(
+    ``metric`` is static: each metric compiles its own program, in which the residual
+    fuses with the model (a run-time switch between metrics cost 17 % of a solve at 1e5
+    samples). ``normal_equations`` selects the linear solve of each step: ``lineax.Normal(
     lineax.Cholesky())`` (solve ``J^T J x = J^T r``) when true, ``lineax.QR()`` of ``J``
     otherwise. The normal equations square the condition number of ``J``; in float64
     that leaves ample digits for a step of an iterative solve and costs a Cholesky of a
@@ -60,6 +63,7 @@ class SolveConfig:
     max_steps: int
     rtol: float
     atol: float
+    metric: str = "cosine-weighted"
     normal_equations: bool = False
     explore_steps: int = 8
 
@@ -84,17 +88,87 @@ def make_solver(config: SolveConfig):
     return solver
 
 
+def _sizes(config: SolveConfig) -> tuple[int, ...]:
+    return tuple(int(np.prod(config.spec.shape(n))) for n in config.free)
+
+
+def unravel(config: SolveConfig, v) -> dict:
+    """The free parameters (a dict by name) from the solver's flat vector ``v``.
+
+    The solver iterates on one flat vector of the free coordinates (in
+    ``config.free`` order) rather than on a dict: its Jacobian is then one
+    ``(n C) x p`` matrix, which lineax multiplies and factors directly, where a
+    dict's Jacobian is a pytree of blocks that it first transposes and
+    concatenates (measured at 1e5 samples: 15 against 27 ms per linearised
+    normal-equation solve).
+    """
+    out, at = {}, 0
+    for name, size in zip(config.free, _sizes(config), strict=True):
+        out[name] = v[..., at : at + size].reshape(v.shape[:-1] + config.spec.shape(name))
+        at += size
+    return out
+
+
+def ravel_starts(config: SolveConfig, y0s: dict):
+    """The ``(S, p)`` flat vectors of the starts ``y0s`` (a dict of ``(S, ...)`` arrays)."""
+    n_starts = jnp.shape(y0s[config.free[0]])[0]
+    return jnp.concatenate([jnp.reshape(y0s[n], (n_starts, -1)) for n in config.free], axis=1)
+
+
+#: Residual rows from which the Jacobian is formed block by block (see _residual_fn).
+JACOBIAN_BLOCKS_FROM = 8192
+
+
 def _residual_fn(config: SolveConfig):
+    """``fn(v, (fixed, data))``: the flat scaled residuals at the flat coordinates ``v``.
+
+    On large tables (at least :data:`JACOBIAN_BLOCKS_FROM` residual rows) its JVP is
+    ``J t`` with ``J`` formed once per linearisation, one forward pass per parameter
+    (``kd``, ``ks``, ``m``, ...) with the others held constant. A forward pass over the
+    flat vector carries all ``p`` tangents through the whole model, although the
+    per-channel ``kd`` and ``ks`` enter it only linearly; by blocks, only ``m`` and
+    ``eta`` travel through the lobe. optimistix then multiplies by ``J`` instead of
+    re-evaluating the linearised model for every product. Measured with optimistix's
+    own loop at 1e5 samples: 118 against 154 ms for a dogleg fit, 169 against 226 ms
+    for Levenberg-Marquardt; at 1e3 samples, where every solve is a few hundred small
+    operations, the blocks cost more than they save (1.3 against 0.9 ms).
+    """
     spec = config.spec
 
-    def fn(y, args):
+    def by_name(params, args):
         fixed, data = args
-        model = spec.build(spec.physical(y, fixed))
+        model = spec.build(spec.physical(params, fixed))
         f = model(data["wi"], data["wo"])
-        r = residual_switch(data["metric"], f, data["values"], data["wi"][:, 2], data["weight"])
-        return r / data["scale"]
+        r = residual(config.metric, f, data["values"], data["wi"][:, 2], data["weight"])
+        return (r / data["scale"]).reshape(-1)
 
-    return fn
+    def fn(v, args):
+        return by_name(unravel(config, v), args)
+
+    def jacobian(v, args):
+        params = unravel(config, v)
+        blocks = []
+        for name in config.free:
+            block = jax.jacfwd(lambda x, name=name: by_name({**params, name: x}, args))(
+                params[name]
+            )
+            blocks.append(block.reshape(block.shape[0], -1))
+        return jnp.concatenate(blocks, axis=1)
+
+    @jax.custom_jvp
+    def blocked(v, args):
+        return fn(v, args)
+
+    @blocked.defjvp
+    def _blocked_jvp(primals, tangents):
+        v, args = primals
+        return fn(v, args), jacobian(v, args) @ tangents[0]
+
+    def choose(v, args):
+        rows = args[1]["values"].size
+        return (blocked if rows >= JACOBIAN_BLOCKS_FROM else fn)(v, args)
+
+    return choose
 
 
 @functools.partial(jax.jit, static_argnums=0)
@@ -119,8 +193,12 @@ def _cost(config: SolveConfig, y, fixed: dict, data: dict):
 
 
 def _explore(config: SolveConfig, y0s: dict, fixed: dict, data: dict):
-    """Phase 1 of :func:`_solve_one`: ``(y_best, steps0, costs or None, best)``."""
-    n_starts = jax.tree_util.tree_leaves(y0s)[0].shape[0]
+    """Phase 1 of :func:`_solve_one`: ``(y_best, steps0, costs or None, best)``.
+
+    ``y0s`` holds the starts by name (leading axis S); ``y_best`` is a flat vector.
+    """
+    y0s = ravel_starts(config, y0s)
+    n_starts = y0s.shape[0]
     explore = min(config.explore_steps, config.max_steps)
     if n_starts > 1 and explore > 0:
         ys, _, steps0, costs = jax.vmap(lambda y0: _solve_from(config, y0, fixed, data, explore))(
@@ -128,10 +206,8 @@ def _explore(config: SolveConfig, y0s: dict, fixed: dict, data: dict):
         )
         ranked = jnp.where(jnp.isfinite(costs), costs, jnp.inf)
         best = jnp.argmin(ranked)
-        y_best = jax.tree_util.tree_map(lambda a: a[best], ys)
-        return y_best, steps0[best], costs, best
-    y_best = jax.tree_util.tree_map(lambda a: a[0], y0s)
-    return y_best, jnp.asarray(0), None, jnp.asarray(0)
+        return ys[best], steps0[best], costs, best
+    return y0s[0], jnp.asarray(0), None, jnp.asarray(0)
 
 
 def _solve_one(config: SolveConfig, y0s: dict, fixed: dict, data: dict) -> dict:
@@ -153,21 +229,18 @@ def _solve_one(config: SolveConfig, y0s: dict, fixed: dict, data: dict) -> dict:
 def _summary(config, y, fixed, data, result, steps, cost, costs, best) -> dict:
     """The outputs of a solve that ended at ``y``: covariances, fit quality, costs."""
     fn = _residual_fn(config)
-    # covariance in unconstrained coordinates, mapped to physical units
-    y_flat, unravel = ravel_pytree(y)
 
+    # covariance in unconstrained coordinates, mapped to physical units
     def r_flat(v):
-        return fn(unravel(v), (fixed, data)).reshape(-1)
+        return fn(v, (fixed, data))
 
     def phys_flat(v):
-        return ravel_pytree(config.spec.physical(unravel(v), fixed))[0]
+        return ravel_pytree(config.spec.physical(unravel(config, v), fixed))[0]
 
-    phys = config.spec.physical(y, fixed)
+    phys = config.spec.physical(unravel(config, y), fixed)
     _, unravel_phys = ravel_pytree(phys)
     n_res = jnp.sum(data["weight"] > 0) * data["values"].shape[1]
-    cov_s, cov_c = covariances(
-        jax.jacfwd(r_flat)(y_flat), r_flat(y_flat), jax.jacfwd(phys_flat)(y_flat), n_res
-    )
+    cov_s, cov_c = covariances(jax.jacfwd(r_flat)(y), r_flat(y), jax.jacfwd(phys_flat)(y), n_res)
 
     # fit quality, per channel, over samples with non-zero weight
     model = config.spec.build(phys)
@@ -175,7 +248,7 @@ def _summary(config, y, fixed, data, result, steps, cost, costs, best) -> dict:
     used = (data["weight"] > 0)[:, None]
     count = jnp.maximum(jnp.sum(used), 1)
     rmse = jnp.sqrt(jnp.sum(jnp.where(used, (f - data["values"]) ** 2, 0.0), 0) / count)
-    r = residual_switch(data["metric"], f, data["values"], data["wi"][:, 2], data["weight"])
+    r = residual(config.metric, f, data["values"], data["wi"][:, 2], data["weight"])
     rmse_metric = jnp.sqrt(jnp.sum(jnp.where(used, r * r, 0.0), 0) / count)
     return {
         "phys": phys,
@@ -191,15 +264,14 @@ def _summary(config, y, fixed, data, result, steps, cost, costs, best) -> dict:
     }
 
 
-#: Batch axes of the data dict in batched solves: the metric is shared by all tables
-#: (unbatched, so that only its branch of the metric switch runs).
-DATA_AXES = {"wi": 0, "wo": 0, "values": 0, "weight": 0, "metric": None}
+#: Batch axes of the data dict in batched solves.
+DATA_AXES = {"wi": 0, "wo": 0, "values": 0, "weight": 0}
 
 
 @functools.cache
 def compiled_solve(config: SolveConfig, batched: bool):
     """The jitted solve for ``config``; ``batched`` adds a leading material axis."""
-    fn = _scaled(functools.partial(_solve_one, config))
+    fn = _scaled(config.metric, functools.partial(_solve_one, config))
     return jax.jit(jax.vmap(fn, in_axes=(0, 0, DATA_AXES)) if batched else fn)
 
 
@@ -326,7 +398,7 @@ def compiled_segments(config: SolveConfig, segment: int):
         functools.partial(_advance_one, config, segment),
         functools.partial(_finish_one, config),
     )
-    return tuple(jax.jit(jax.vmap(_scaled(f), in_axes=axes)) for f in parts)
+    return tuple(jax.jit(jax.vmap(_scaled(config.metric, f), in_axes=axes)) for f in parts)
 
 
 @functools.cache
@@ -339,26 +411,25 @@ def compiled_guess(spec: ModelSpec, batched: bool):
     return jax.jit(jax.vmap(fn, in_axes=(DATA_AXES,)) if batched else fn)
 
 
-def data_scale(data: dict):
+def data_scale(metric: str, data: dict):
     """RMS of the metric's image of the data: residuals are divided by it (jittable).
 
     The solution and both covariance forms are invariant to this scale; it only
-    makes the absolute tolerance ``atol`` relative to the data. The metric is the
-    run-time index ``data["metric"]``.
+    makes the absolute tolerance ``atol`` relative to the data.
     """
-    img = transform_switch(data["metric"], data["values"], data["wi"][:, 2])
+    img = transform_data(metric, data["values"], data["wi"][:, 2])
     img = img * data["weight"][:, None]
     used = (data["weight"] > 0)[:, None]
     ms = jnp.sum(jnp.where(used, img * img, 0.0)) / jnp.maximum(jnp.sum(used), 1)
     return jnp.where(ms > 0, jnp.sqrt(ms), 1.0)
 
 
-def _scaled(fn):
+def _scaled(metric: str, fn):
     """``fn(..., data)`` with ``data["scale"]`` (see :func:`data_scale`) added first."""
 
     @functools.wraps(fn)
     def wrapped(*args):
         *rest, data = args
-        return fn(*rest, {**data, "scale": data_scale(data)})
+        return fn(*rest, {**data, "scale": data_scale(metric, data)})
 
     return wrapped
