@@ -172,24 +172,35 @@ def _residual_fn(config: SolveConfig):
 
 
 @functools.partial(jax.jit, static_argnums=0)
-def _solve_from(config: SolveConfig, y0: dict, fixed: dict, data: dict, limit):
+def _solve_from(config: SolveConfig, y0, fixed: dict, data: dict, limit):
     """Up to ``limit`` (a run-time number) solver steps from ``y0``.
 
-    Returns ``(y, result, steps, cost)`` as ``optimistix.least_squares`` with
-    ``max_steps=limit`` would. It is jitted on its own so that the multistart
-    exploration (vmapped, ``limit = explore_steps``) and the final run
-    (``limit = max_steps``) share one trace: JAX batches the traced program for the
-    former instead of tracing the solver again, which halves the tracing time.
+    Returns ``(y, result, steps, cost, (r, J))`` as ``optimistix.least_squares`` with
+    ``max_steps=limit`` would, plus the residuals and Jacobian at ``y`` (see
+    :func:`_final_info`). It is jitted on its own so that the multistart exploration
+    (vmapped, ``limit = explore_steps``) and the final run (``limit = max_steps``) share
+    one trace: JAX batches the traced program for the former instead of tracing the
+    solver again, which halves the tracing time.
     """
     carry = _steps(config, _start(config, y0, fixed, data), fixed, data, limit)
-    y = carry["y"]
-    return y, _final_result(carry), carry["steps"], _cost(config, y, fixed, data)
+    r, jac = _final_info(config, carry, fixed, data)
+    return carry["y"], _final_result(carry), carry["steps"], 0.5 * jnp.sum(r * r), (r, jac)
 
 
-def _cost(config: SolveConfig, y, fixed: dict, data: dict):
-    """``0.5 sum r^2`` of the scaled residuals at ``y``."""
-    r = _residual_fn(config)(y, (fixed, data))
-    return 0.5 * jnp.sum(r * r)
+def _final_info(config: SolveConfig, carry: dict, fixed: dict, data: dict):
+    """``(r, J)``, the scaled residuals and their Jacobian at ``carry["y"]``.
+
+    They are the solver's own: optimistix keeps the linearisation at the last accepted
+    point, which is ``y``, so neither is evaluated again. If no step ran (a non-finite
+    start) there is none, and both are NaN.
+    """
+    solver, fn, args, init = _stepper(config, carry["y"], fixed, data)
+    static = eqx.partition(init(carry["y"]), eqx.is_array)[1]
+    info = eqx.combine(static, carry["state"]).f_info
+    ran = carry["steps"] > 0
+    r = jnp.where(ran, info.residual, jnp.nan)
+    jac = jnp.where(ran, info.jac.as_matrix(), jnp.nan)
+    return r, jac
 
 
 def _explore(config: SolveConfig, y0s: dict, fixed: dict, data: dict):
@@ -201,9 +212,9 @@ def _explore(config: SolveConfig, y0s: dict, fixed: dict, data: dict):
     n_starts = y0s.shape[0]
     explore = min(config.explore_steps, config.max_steps)
     if n_starts > 1 and explore > 0:
-        ys, _, steps0, costs = jax.vmap(lambda y0: _solve_from(config, y0, fixed, data, explore))(
-            y0s
-        )
+        ys, _, steps0, costs, _ = jax.vmap(
+            lambda y0: _solve_from(config, y0, fixed, data, explore)
+        )(y0s)
         ranked = jnp.where(jnp.isfinite(costs), costs, jnp.inf)
         best = jnp.argmin(ranked)
         return ys[best], steps0[best], costs, best
@@ -220,27 +231,24 @@ def _solve_one(config: SolveConfig, y0s: dict, fixed: dict, data: dict) -> dict:
     ``S * max_steps`` while still letting every start compete.
     """
     y_best, steps0, costs, best = _explore(config, y0s, fixed, data)
-    y, result, steps1, cost = _solve_from(config, y_best, fixed, data, config.max_steps)
+    y, result, steps1, cost, (r, jac) = _solve_from(config, y_best, fixed, data, config.max_steps)
     if costs is None:
         costs = cost[None]
-    return _summary(config, y, fixed, data, result, steps0 + steps1, cost, costs, best)
+    return _summary(config, y, r, jac, fixed, data, result, steps0 + steps1, cost, costs, best)
 
 
-def _summary(config, y, fixed, data, result, steps, cost, costs, best) -> dict:
-    """The outputs of a solve that ended at ``y``: covariances, fit quality, costs."""
-    fn = _residual_fn(config)
+def _summary(config, y, r, jac, fixed, data, result, steps, cost, costs, best) -> dict:
+    """The outputs of a solve that ended at ``y``, with scaled residuals ``r`` and their
+    Jacobian ``jac`` there: covariances, fit quality, costs."""
 
     # covariance in unconstrained coordinates, mapped to physical units
-    def r_flat(v):
-        return fn(v, (fixed, data))
-
     def phys_flat(v):
         return ravel_pytree(config.spec.physical(unravel(config, v), fixed))[0]
 
     phys = config.spec.physical(unravel(config, y), fixed)
     _, unravel_phys = ravel_pytree(phys)
     n_res = jnp.sum(data["weight"] > 0) * data["values"].shape[1]
-    cov_s, cov_c = covariances(jax.jacfwd(r_flat)(y), r_flat(y), jax.jacfwd(phys_flat)(y), n_res)
+    cov_s, cov_c = covariances(jac, r, jax.jacfwd(phys_flat)(y), n_res)
 
     # fit quality, per channel, over samples with non-zero weight
     model = config.spec.build(phys)
@@ -376,11 +384,12 @@ def _advance_one(config: SolveConfig, segment: int, carry: dict, fixed: dict, da
 def _finish_one(config: SolveConfig, carry: dict, fixed: dict, data: dict) -> dict:
     """The outputs of :func:`_solve_one` from a finished segmented solve."""
     y = carry["y"]
-    cost = _cost(config, y, fixed, data)
+    r, jac = _final_info(config, carry, fixed, data)
+    cost = 0.5 * jnp.sum(r * r)
     costs = carry["costs"] if carry["costs"].shape[0] > 1 else cost[None]
     steps = carry["steps0"] + carry["steps"]
     result = _final_result(carry)
-    return _summary(config, y, fixed, data, result, steps, cost, costs, carry["best"])
+    return _summary(config, y, r, jac, fixed, data, result, steps, cost, costs, carry["best"])
 
 
 @functools.cache
