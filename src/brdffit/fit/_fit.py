@@ -263,10 +263,9 @@ def start_points(problem: Problem, guessed: dict) -> tuple[dict, dict]:
     return y0s, fixed
 
 
-def _message(result) -> tuple[bool, str]:
-    converged = bool(result == optx.RESULTS.successful)
+def _message(result, converged) -> str:
     text = optx.RESULTS[result]
-    return converged, (text or "successful") if converged else (text or "failed")
+    return (text or "successful") if converged else (text or "failed")
 
 
 def make_result(problem: Problem, out: dict, seconds: float) -> FitResult:
@@ -274,7 +273,8 @@ def make_result(problem: Problem, out: dict, seconds: float) -> FitResult:
     from .. import __version__
 
     spec = problem.config.spec
-    converged, message = _message(out["result"])
+    converged = bool(out["converged"])
+    message = _message(out["result"], converged)
     params = {n: np.asarray(out["phys"][n], np.float64) for n in spec.reported_names}
     sandwich = {n: np.asarray(out["stderr_sandwich"][n], np.float64) for n in params}
     classic = {n: np.asarray(out["stderr_classic"][n], np.float64) for n in params}

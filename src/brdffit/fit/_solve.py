@@ -263,6 +263,9 @@ def _summary(config, y, r, jac, fixed, data, result, steps, cost, costs, best) -
         "stderr_sandwich": unravel_phys(jnp.sqrt(jnp.abs(jnp.diag(cov_s)))),
         "stderr_classic": unravel_phys(jnp.sqrt(jnp.abs(jnp.diag(cov_c)))),
         "result": result,
+        # compared here, in the compiled program: on the host each comparison with an
+        # optimistix RESULTS item is an eager JAX operation (0.3 ms)
+        "converged": result == optx.RESULTS.successful,
         "steps": steps,
         "cost": cost * data["scale"] ** 2,
         "costs": costs * data["scale"] ** 2,
