@@ -245,36 +245,39 @@ def main() -> int:
         "",
         (__doc__ or "").split("\n\n", 1)[1].strip(),
         "",
-        "| case | brdffit after compile (s) | brdffit incl. compile (s) | scipy lm (s) | "
-        "scipy trf (s) | speed-up vs lm | vs trf | cost brdffit | cost lm | cost trf |",
+        "Times in milliseconds.",
+        "",
+        "| case | brdffit LM after compile | brdffit LM incl. compile | scipy lm | "
+        "scipy trf | LM vs scipy lm | vs trf | cost brdffit | cost lm | cost trf |",
         "|---|---|---|---|---|---|---|---|---|---|",
     ]
     for r in rows:
         lines.append(
-            f"| {r['case']} | {r['ours']:.3f} | {r['ours_cold']:.2f} | {r['lm']:.3f} | "
-            f"{r['trf']:.3f} | {r['lm'] / r['ours']:.1f}x | {r['trf'] / r['ours']:.1f}x | "
-            f"{r['cost_ours']:.6e} | {r['cost_lm']:.6e} | {r['cost_trf']:.6e} |"
+            f"| {r['case']} | {1e3 * r['ours']:.4g} | {1e3 * r['ours_cold']:.0f} | "
+            f"{1e3 * r['lm']:.4g} | {1e3 * r['trf']:.4g} | {r['lm'] / r['ours']:.1f}x | "
+            f"{r['trf'] / r['ours']:.1f}x | {r['cost_ours']:.6e} | {r['cost_lm']:.6e} | "
+            f"{r['cost_trf']:.6e} |"
         )
     lines.append("")
     lines.append("The batch row's scipy times are one pass (a loop over the tables).")
     batch = rows[-1]
     lines.append(
         f"The same {batch['case']} with a loop of `brdffit.fit` (one pass, after "
-        f"compilation): {batch['ours_loop']:.3f} s, i.e. fit_many is "
+        f"compilation): {1e3 * batch['ours_loop']:.4g} ms, i.e. fit_many is "
         f"{batch['ours_loop'] / batch['ours']:.2f}x the loop's speed."
     )
     lines += [
         "",
         'brdffit with `solver="dogleg"` (optimistix Dogleg), same start, single fits:',
         "",
-        "| case | brdffit dogleg (s) | speed-up vs scipy lm | cost |",
-        "|---|---|---|---|",
+        "| case | brdffit dogleg (ms) | vs scipy lm | vs scipy trf | cost |",
+        "|---|---|---|---|---|",
     ]
     for r in rows:
         if "dogleg" in r:
             lines.append(
-                f"| {r['case']} | {r['dogleg']:.3f} | {r['lm'] / r['dogleg']:.1f}x | "
-                f"{r['cost_dogleg']:.6e} |"
+                f"| {r['case']} | {1e3 * r['dogleg']:.4g} | {r['lm'] / r['dogleg']:.1f}x | "
+                f"{r['trf'] / r['dogleg']:.1f}x | {r['cost_dogleg']:.6e} |"
             )
     text = "\n".join(lines) + "\n"
     tmp = args.out + ".tmp"

@@ -76,3 +76,22 @@ def test_large_table_recovers_the_truth(solver):
     assert res.n_samples * 3 >= JACOBIAN_BLOCKS_FROM
     assert res.converged, res.message
     assert max_rel_error(res, truth) < 1e-6
+
+
+def test_a_fit_resolved_to_rounding_stops_as_converged():
+    # A noisy 20k-sample table on which the batched solve (fit_many) used to reject every
+    # step once at the minimum, shrink its trust region without end and stop at
+    # max_steps with y and the cost unchanged, while fit() met optimistix's criterion.
+    truth = brdffit.ngan2005(fresnel="schlick")["black-obsidian"]
+    table = data_synth.synthesize(
+        truth, data_synth.half_vector_dense(20000, seed=0), noise=0.02, seed=9
+    )
+    opts = {"fresnel": "schlick"}
+    one = brdffit.fit(table, model_options=opts, multistart=1)
+    many = brdffit.fit_many([table], model_options=opts, multistart=1)[0]
+    assert one.converged and many.converged, (one.message, many.message)
+    assert many.iterations < 100
+    # both stopped at the same minimum
+    assert abs(many.cost - one.cost) <= 1e-12 * one.cost
+    for k in one.params:
+        np.testing.assert_allclose(many.params[k], one.params[k], rtol=1e-6)

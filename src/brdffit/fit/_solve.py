@@ -311,8 +311,29 @@ def _stepper(config: SolveConfig, y, fixed, data):
 
 def _check(solver, fn, y, args, state):
     terminate, result = solver.terminate(fn, y, args, {}, state, frozenset())
-    finite = jnp.all(jnp.stack([jnp.all(jnp.isfinite(a)) for a in jax.tree_util.tree_leaves(y)]))
+    finite = jnp.all(jnp.isfinite(y))
     return terminate, optx.RESULTS.where(finite, result, optx.RESULTS.nonfinite)
+
+
+def _stalled(config: SolveConfig, y, state):
+    """Whether a trust-region solve has stopped moving at ``y``: converged, in effect.
+
+    optimistix checks its Cauchy criterion (every change in ``y`` below
+    ``atol + rtol |y|``, and likewise in the residuals) only after an accepted step. At
+    a minimum resolved to rounding, a step can fail to lower the cost by even 1 % of
+    the predicted reduction, so it is rejected, the trust region shrinks, and so on
+    without end: the solve ran to ``max_steps`` with ``y`` and the cost unchanged,
+    while the same fit in another evaluation order (batched by ``fit_many``) met the
+    criterion by luck (seen on 11 of 86 noisy 20k-sample tables). So, as MINPACK's
+    ``xtol`` test does, a solve whose last step was rejected and whose next proposed
+    step already passes the ``y`` part of the criterion stops: no step it can still
+    take would change ``y`` by more than the tolerance. ``y_eval`` and
+    ``num_steps_since_acceptance`` are fields of optimistix's Gauss-Newton-family
+    state; Gauss-Newton itself never rejects, so it never stalls.
+    """
+    rejected = state.num_steps_since_acceptance > 0
+    scale = config.atol + config.rtol * jnp.abs(y)
+    return rejected & (optx.max_norm(jnp.abs(state.y_eval - y) / scale) < 1)
 
 
 def _done(config: SolveConfig, carry: dict):
@@ -345,7 +366,8 @@ def _steps(config: SolveConfig, carry: dict, fixed: dict, data: dict, stop) -> d
         y, steps, dynamic, _, _ = c
         state = eqx.combine(static, dynamic)
         new_y, new_state, _ = solver.step(fn, y, args, {}, state, frozenset())
-        terminate, result = _check(solver, fn, y, args, new_state)
+        terminate, result = _check(solver, fn, new_y, args, new_state)
+        terminate = terminate | _stalled(config, new_y, new_state)
         return new_y, steps + 1, eqx.partition(new_state, eqx.is_array)[0], terminate, result
 
     init_c = (carry["y"], carry["steps"], carry["state"], carry["terminate"], carry["result"])
