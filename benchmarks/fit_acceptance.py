@@ -97,6 +97,7 @@ def main() -> int:
     brdffit.fit(clean[0], model_options=opts)  # warm-up: compile for this shape
     compile_single = time.perf_counter() - t
     singles, t_single = [], 0.0
+    t_loop = time.perf_counter()
     for k, s in zip(names, clean, strict=True):
         r = brdffit.fit(s, model_options=opts)
         singles.append(r)
@@ -111,6 +112,7 @@ def main() -> int:
         if worst > 1e-3 or not r.converged:
             which = {p: float(np.max(v)) for p, v in errs.items() if np.max(v) > 1e-3}
             fails.append((k, worst, which, r, materials[k]))
+    t_loop = time.perf_counter() - t_loop  # wall time, printing included
     ok = len(names) - len(fails)
     lines += [
         "## Recovery (noise-free)",
@@ -135,13 +137,17 @@ def main() -> int:
     # ---- batching ---------------------------------------------------------------------
     warm = clean[: args.chunk or 4]
     brdffit.fit_many(warm, model_options=opts, chunk_size=args.chunk)  # warm-up
-    t = time.perf_counter()
-    many = brdffit.fit_many(clean, model_options=opts, chunk_size=args.chunk, progress=True)
-    t_many = time.perf_counter() - t
-    t = time.perf_counter()
-    for s in clean:  # the one-at-a-time loop again, right after, for a like-for-like ratio
-        brdffit.fit(s, model_options=opts)
-    t_single2 = time.perf_counter() - t
+    # fit_many and the loop in turn, twice: on a shared machine the speed drifts by 10-20 %
+    # over a minute, so each path's best of its runs (the loop's first run above included)
+    t_manys, t_loops = [], [t_loop]
+    for _ in range(2):
+        t = time.perf_counter()
+        many = brdffit.fit_many(clean, model_options=opts, chunk_size=args.chunk, progress=True)
+        t_manys.append(time.perf_counter() - t)
+        t = time.perf_counter()
+        for s in clean:
+            brdffit.fit(s, model_options=opts)
+        t_loops.append(time.perf_counter() - t)
     diff = 0.0
     for a, b in zip(singles, many, strict=True):
         for p in NAMES:
@@ -153,10 +159,10 @@ def main() -> int:
         f"- `fit_many` ({f'chunks of {args.chunk}' if args.chunk else 'default chunks'}, "
         f"{os.cpu_count()} workers) vs one-at-a-time: largest relative parameter "
         f"difference **{diff:.1e}**.",
-        f"- wall time after compilation: one at a time {t_single:.1f} s (again right after "
-        f"fit_many: {t_single2:.1f} s), fit_many {t_many:.1f} s: ratio "
-        f"**{min(t_single, t_single2) / t_many:.2f}x** (one-at-a-time / fit_many, using the "
-        "faster of the two loop timings).",
+        "- wall time after compilation, run in turn (loop, fit_many, loop, fit_many, loop): "
+        f"one at a time {', '.join(f'{t:.1f}' for t in t_loops)} s, fit_many "
+        f"{', '.join(f'{t:.1f}' for t in t_manys)} s: ratio of the best runs "
+        f"**{min(t_loops) / min(t_manys):.2f}x** (one-at-a-time / fit_many).",
         "",
     ]
 
