@@ -256,8 +256,8 @@ def _summary(config, y, r, jac, fixed, data, result, steps, cost, costs, best) -
     used = (data["weight"] > 0)[:, None]
     count = jnp.maximum(jnp.sum(used), 1)
     rmse = jnp.sqrt(jnp.sum(jnp.where(used, (f - data["values"]) ** 2, 0.0), 0) / count)
-    r = residual(config.metric, f, data["values"], data["wi"][:, 2], data["weight"])
-    rmse_metric = jnp.sqrt(jnp.sum(jnp.where(used, r * r, 0.0), 0) / count)
+    res = residual(config.metric, f, data["values"], data["wi"][:, 2], data["weight"])
+    rmse_metric = jnp.sqrt(jnp.sum(jnp.where(used, res * res, 0.0), 0) / count)
     return {
         "phys": phys,
         "stderr_sandwich": unravel_phys(jnp.sqrt(jnp.abs(jnp.diag(cov_s)))),
