@@ -4,7 +4,8 @@ An optimistix solver iterates under ``jax.vmap`` over the starting points (and,
 for :func:`brdffit.fit_many`, over materials as well); the start with the lowest
 final cost is kept, and its Jacobian gives the covariance. The iteration is
 optimistix's own (``solver.init`` / ``step`` / ``terminate``, as in
-``optimistix.least_squares``, with the same termination and result codes), driven
+``optimistix.least_squares``, with the same termination and result codes, plus one
+stop for a trust region that has stalled at the minimum: :func:`_stalled`), driven
 by a ``lax.while_loop`` whose step limit is a run-time value, so that one traced
 program serves the exploration, the final run and the segments of ``fit_many``.
 The compiled function is cached per :class:`SolveConfig` and input shape, so
@@ -288,8 +289,10 @@ def compiled_solve(config: SolveConfig, batched: bool):
 
 # The iteration: optimistix's own (``optimistix._iterate``: solver.init / step /
 # terminate, the same termination and result codes) with the solver state in a carry,
-# so a solve takes exactly the steps that ``optx.least_squares`` would take (checked:
-# bit-identical parameters and iteration counts). _solve_from runs it in one go; for
+# so a solve takes the steps that ``optx.least_squares`` would take (checked when it was
+# written: bit-identical parameters and iteration counts), except that it also stops
+# where the trust region has stalled at the minimum (_stalled), where optimistix would
+# run on to max_steps. _solve_from runs it in one go; for
 # fit_many, phase 2 is cut into segments of a few steps, so that a batch can drop its
 # finished tables between segments.
 
