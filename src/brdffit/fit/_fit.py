@@ -369,7 +369,7 @@ def fit(
     )
     t0 = time.perf_counter()
     with precision(problem.dtype):
-        data = problem.data  # host arrays: the compiled calls take them as they are
+        data = jax.device_put(problem.data)  # once, for the guess and the solve
         if set(problem.config.spec.fitted_names) <= set(problem.init):
             guessed = {}  # every start value given: no guess needed
         else:

@@ -181,7 +181,8 @@ def _solve_chunk(problems, c, chunk_size, n_max, guess_fn, solve_fns) -> list[di
     chunk = problems[c * chunk_size : (c + 1) * chunk_size]
     filled = chunk + [chunk[-1]] * (chunk_size - len(chunk))  # one shape for every chunk
     datas = [_pad(p.data, n_max) for p in filled]
-    data = {k: np.stack([d[k] for d in datas]) for k in datas[0]}
+    # on the device once: the guess, every segment and the finish all read it
+    data = jax.device_put({k: np.stack([d[k] for d in datas]) for k in datas[0]})
     names = set(filled[0].config.spec.fitted_names)
     complete = all(names <= set(p.init) for p in filled)  # every start given: no guess
     guessed = None if complete else jax.device_get(guess_fn(data))

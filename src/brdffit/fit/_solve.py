@@ -318,7 +318,7 @@ def _check(solver, fn, y, args, state):
     return terminate, optx.RESULTS.where(finite, result, optx.RESULTS.nonfinite)
 
 
-def _stalled(config: SolveConfig, y, state):
+def _stalled(solver, y, state):
     """Whether a trust-region solve has stopped moving at ``y``: converged, in effect.
 
     optimistix checks its Cauchy criterion (every change in ``y`` below
@@ -329,14 +329,15 @@ def _stalled(config: SolveConfig, y, state):
     while the same fit in another evaluation order (batched by ``fit_many``) met the
     criterion by luck (seen on 11 of 86 noisy 20k-sample tables). So, as MINPACK's
     ``xtol`` test does, a solve whose last step was rejected and whose next proposed
-    step already passes the ``y`` part of the criterion stops: no step it can still
-    take would change ``y`` by more than the tolerance. ``y_eval`` and
+    step already passes the ``y`` part of the criterion (the solver's own ``rtol``,
+    ``atol`` and ``norm``) stops: no step it can still take would change ``y`` by more
+    than the tolerance. ``y_eval`` and
     ``num_steps_since_acceptance`` are fields of optimistix's Gauss-Newton-family
     state; Gauss-Newton itself never rejects, so it never stalls.
     """
     rejected = state.num_steps_since_acceptance > 0
-    scale = config.atol + config.rtol * jnp.abs(y)
-    return rejected & (optx.max_norm(jnp.abs(state.y_eval - y) / scale) < 1)
+    scale = solver.atol + solver.rtol * jnp.abs(y)
+    return rejected & (solver.norm(jnp.abs(state.y_eval - y) / scale) < 1)
 
 
 def _done(config: SolveConfig, carry: dict):
@@ -346,7 +347,7 @@ def _done(config: SolveConfig, carry: dict):
 
 def _start(config: SolveConfig, y, fixed: dict, data: dict) -> dict:
     """The iteration state before the first step from ``y``: solver state and checks."""
-    y = jax.tree_util.tree_map(jnp.asarray, y)
+    y = jnp.asarray(y)
     solver, fn, args, init = _stepper(config, y, fixed, data)
     state = init(y)
     terminate, result = _check(solver, fn, y, args, state)
@@ -370,7 +371,7 @@ def _steps(config: SolveConfig, carry: dict, fixed: dict, data: dict, stop) -> d
         state = eqx.combine(static, dynamic)
         new_y, new_state, _ = solver.step(fn, y, args, {}, state, frozenset())
         terminate, result = _check(solver, fn, new_y, args, new_state)
-        terminate = terminate | _stalled(config, new_y, new_state)
+        terminate = terminate | _stalled(solver, new_y, new_state)
         return new_y, steps + 1, eqx.partition(new_state, eqx.is_array)[0], terminate, result
 
     init_c = (carry["y"], carry["steps"], carry["state"], carry["terminate"], carry["result"])
