@@ -31,7 +31,7 @@ from ._init import starts
 from ._metrics import check_metric
 from ._parameters import ModelSpec, model_options, model_values
 from ._result import FitResult
-from ._solve import SolveConfig, check_solver, compiled_guess, compiled_solve
+from ._solve import SolveConfig, check_solver, compiled_guess, compiled_solve, to_host
 from ._transform import to_unconstrained
 
 _COVARIANCES = ("sandwich", "classic")
@@ -194,7 +194,8 @@ def prepare(
     if weight is None:
         weight = np.ones(len(values))
     if not keep.all():
-        wi, wo, values, weight = wi[keep], wo[keep], values[keep], weight[keep]
+        # np.compress: a boolean row index copies (N, 3) arrays 4x slower (3 ms at 1e5)
+        wi, wo, values, weight = (np.compress(keep, a, axis=0) for a in (wi, wo, values, weight))
     used = weight > 0
     n_used = int(np.count_nonzero(used))
     n_free = sum(int(np.prod(spec.shape(n))) for n in free)
@@ -203,7 +204,8 @@ def prepare(
             f"`fit(samples)`: {n_used} valid samples with theta_i, theta_o <= {max_theta:g}° "
             f"(of {len(samples)}), fewer than the {n_free} free parameters."
         )
-    if not np.any((values != 0) & used[:, None]):
+    every = bool(used.all())
+    if not (values.any() if every else np.any(values[used] != 0)):
         raise ValueError(
             "`fit(samples)`: every value in the fit domain is zero; there is nothing to fit."
         )
@@ -373,10 +375,10 @@ def fit(
         if set(problem.config.spec.fitted_names) <= set(problem.init):
             guessed = {}  # every start value given: no guess needed
         else:
-            guessed = jax.device_get(compiled_guess(problem.config.spec, False)(data))
+            guessed = to_host(compiled_guess(problem.config.spec, False)(data))
         y0s, fixed_u = start_points(problem, guessed)
         out = compiled_solve(problem.config, False)(y0s, fixed_u, data)
-        out = jax.device_get(out)
+        out = to_host(out)
     result = make_result(problem, out, time.perf_counter() - t0)
     if throw and not result.converged:
         raise RuntimeError(f"`fit` did not converge: {result.message}")

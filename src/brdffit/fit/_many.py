@@ -32,7 +32,7 @@ from tqdm.auto import tqdm
 
 from ._fit import make_result, precision, prepare, start_points
 from ._result import FitResult
-from ._solve import compiled_guess, compiled_segments
+from ._solve import compiled_guess, compiled_segments, to_host
 
 #: Rough bytes per padded sample, residual channel, parameter and start that one solve holds.
 _BYTES_PER_ENTRY = 8 * 4
@@ -185,7 +185,7 @@ def _solve_chunk(problems, c, chunk_size, n_max, guess_fn, solve_fns) -> list[di
     data = jax.device_put({k: np.stack([d[k] for d in datas]) for k in datas[0]})
     names = set(filled[0].config.spec.fitted_names)
     complete = all(names <= set(p.init) for p in filled)  # every start given: no guess
-    guessed = None if complete else jax.device_get(guess_fn(data))
+    guessed = None if complete else to_host(guess_fn(data))
     y0s, fixed = [], []
     for i, p in enumerate(filled):
         g = {} if complete else jax.tree_util.tree_map(lambda a, i=i: a[i], guessed)
@@ -218,7 +218,7 @@ def _solve_segments(solve_fns, y0s, fixed, data, n_real) -> dict:
         # the padding rows (repeats) are dropped: their index points past the end
         carry = _put(carry, np.where(np.arange(n) < len(active), idx, size), sub)
         done[active] = np.asarray(sub["done"])[: len(active)]
-    return jax.device_get(finish(carry, fixed, data))
+    return to_host(finish(carry, fixed, data))
 
 
 @jax.jit

@@ -4,8 +4,8 @@ An optimistix solver iterates under ``jax.vmap`` over the starting points (and,
 for :func:`brdffit.fit_many`, over materials as well); the start with the lowest
 final cost is kept, and its Jacobian gives the covariance. The iteration is
 optimistix's own (``solver.init`` / ``step`` / ``terminate``, as in
-``optimistix.least_squares``, with the same termination and result codes, plus one
-stop for a trust region that has stalled at the minimum: :func:`_stalled`), driven
+``optimistix.least_squares``, with the same termination and result codes, plus two
+stops at a minimum resolved to rounding: :func:`_stalled` and :func:`_exhausted`), driven
 by a ``lax.while_loop`` whose step limit is a run-time value, so that one traced
 program serves the exploration, the final run and the segments of ``fit_many``.
 The compiled function is cached per :class:`SolveConfig` and input shape, so
@@ -25,6 +25,7 @@ import numpy as np
 import optimistix as optx
 from jax.flatten_util import ravel_pytree
 
+from ._descent import NormalDampedNewtonDescent
 from ._init import guess
 from ._metrics import residual, transform_data
 from ._parameters import ModelSpec
@@ -50,12 +51,13 @@ class SolveConfig:
 
     ``metric`` is static: each metric compiles its own program, in which the residual
     fuses with the model (a run-time switch between metrics cost 17 % of a solve at 1e5
-    samples). ``normal_equations`` selects the linear solve of each step: ``lineax.Normal(
-    lineax.Cholesky())`` (solve ``J^T J x = J^T r``) when true, ``lineax.QR()`` of ``J``
-    otherwise. The normal equations square the condition number of ``J``; in float64
-    that leaves ample digits for a step of an iterative solve and costs a Cholesky of a
-    ``p x p`` matrix instead of a QR of an ``n x p`` one, so float64 fits use them and
-    float32 fits keep QR.
+    samples). ``normal_equations`` selects the linear solve of each step: the normal
+    equations ``J^T J x = J^T r`` when true (``lineax.Normal(lineax.Cholesky())``, and for
+    Levenberg-Marquardt :class:`~brdffit.fit._descent.NormalDampedNewtonDescent`),
+    ``lineax.QR()`` of ``J`` otherwise. The normal equations square the condition number
+    of ``J``; in float64 that leaves ample digits for a step of an iterative solve and
+    costs a Cholesky of a ``p x p`` matrix instead of a QR of an ``n x p`` one, so
+    float64 fits use them and float32 fits keep QR.
     """
 
     spec: ModelSpec
@@ -80,12 +82,19 @@ LM_TRUST_REGION = {"high_cutoff": 0.5, "high_constant": 10.0, "low_constant": 0.
 
 
 def make_solver(config: SolveConfig):
-    """The optimistix solver of ``config``."""
+    """The optimistix solver of ``config``.
+
+    Levenberg-Marquardt on normal equations takes its steps from
+    :class:`~brdffit.fit._descent.NormalDampedNewtonDescent`, which forms ``J^T J`` once
+    per accepted point instead of once per step.
+    """
     linear = lx.Normal(lx.Cholesky()) if config.normal_equations else lx.QR()
     solver = SOLVERS[config.solver](rtol=config.rtol, atol=config.atol, linear_solver=linear)
     if config.solver == "levenberg-marquardt":
         search = optx.ClassicalTrustRegion(**LM_TRUST_REGION)
         solver = eqx.tree_at(lambda s: s.search, solver, search)
+        if config.normal_equations:
+            solver = eqx.tree_at(lambda s: s.descent, solver, NormalDampedNewtonDescent())
     return solver
 
 
@@ -276,6 +285,15 @@ def _summary(config, y, r, jac, fixed, data, result, steps, cost, costs, best) -
     }
 
 
+def to_host(tree):
+    """``tree`` with its JAX arrays as numpy arrays (read-only, as ``jax.device_get``'s).
+
+    Leaf by leaf with ``np.asarray``: ``jax.device_get`` costs about 7 us per leaf on
+    the CPU, against 2 us, and a solve returns 20 leaves (measured: 156 against 39 us).
+    """
+    return jax.tree_util.tree_map(np.asarray, tree)
+
+
 #: Batch axes of the data dict in batched solves.
 DATA_AXES = {"wi": 0, "wo": 0, "values": 0, "weight": 0}
 
@@ -292,7 +310,8 @@ def compiled_solve(config: SolveConfig, batched: bool):
 # so a solve takes the steps that ``optx.least_squares`` would take (checked when it was
 # written: bit-identical parameters and iteration counts), except that it also stops
 # where the trust region has stalled at the minimum (_stalled), where optimistix would
-# run on to max_steps. _solve_from runs it in one go; for
+# run on to max_steps, and, for Levenberg-Marquardt in float64, where no step can lower
+# the cost by more than 1e-12 of it (_exhausted). _solve_from runs it in one go; for
 # fit_many, phase 2 is cut into segments of a few steps, so that a batch can drop its
 # finished tables between segments.
 
@@ -340,6 +359,19 @@ def _stalled(solver, y, state):
     return rejected & (solver.norm(jnp.abs(state.y_eval - y) / scale) < 1)
 
 
+def _exhausted(solver, state):
+    """Whether no step can lower the cost by more than ``FTOL`` of it: converged, in effect.
+
+    Only for :class:`~brdffit.fit._descent.NormalDampedNewtonDescent`, which knows the
+    reduction of the undamped step at the last accepted point (see
+    :meth:`~brdffit.fit._descent.NormalDampedNewtonDescent.exhausted`); other solvers
+    keep optimistix's criterion and :func:`_stalled`.
+    """
+    if not isinstance(solver.descent, NormalDampedNewtonDescent):
+        return jnp.asarray(False)
+    return solver.descent.exhausted(state.descent_state, state.f_info.residual)
+
+
 def _done(config: SolveConfig, carry: dict):
     running = jnp.invert(carry["terminate"]) & (carry["result"] == optx.RESULTS.successful)
     return jnp.invert(running & (carry["steps"] < config.max_steps))
@@ -371,7 +403,7 @@ def _steps(config: SolveConfig, carry: dict, fixed: dict, data: dict, stop) -> d
         state = eqx.combine(static, dynamic)
         new_y, new_state, _ = solver.step(fn, y, args, {}, state, frozenset())
         terminate, result = _check(solver, fn, new_y, args, new_state)
-        terminate = terminate | _stalled(solver, new_y, new_state)
+        terminate = terminate | _stalled(solver, new_y, new_state) | _exhausted(solver, new_state)
         return new_y, steps + 1, eqx.partition(new_state, eqx.is_array)[0], terminate, result
 
     init_c = (carry["y"], carry["steps"], carry["state"], carry["terminate"], carry["result"])

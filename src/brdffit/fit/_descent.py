@@ -1,0 +1,100 @@
+r"""The Levenberg-Marquardt descent on normal equations formed once per linearisation.
+
+optimistix's :class:`optimistix.DampedNewtonDescent` solves, at every step, the
+augmented least-squares problem
+
+.. math:: \begin{bmatrix} J \\ \sqrt{\lambda} I \end{bmatrix} \delta
+          = \begin{bmatrix} r \\ 0 \end{bmatrix},
+
+whose normal equations are :math:`(J^T J + \lambda I)\,\delta = J^T r`, with
+:math:`\lambda = 1/\text{step size}` set by the trust region. Through
+``lineax.Normal(lineax.Cholesky())`` that materialises the ``(n + p) x p``
+augmented matrix and forms its normal matrix on *every* step, accepted or not,
+although ``J`` and ``r`` change only when a step is accepted.
+
+:class:`NormalDampedNewtonDescent` is the same descent with the work split as
+MINPACK's ``lmpar`` splits it: ``query`` (called by optimistix once per accepted
+point) forms ``J^T J`` and ``J^T r``; ``step`` (called once per trust-region
+radius) adds ``lambda I`` and solves the ``p x p`` system with
+``lineax.Cholesky``. Measured on the speed benchmark's Cook-Torrance fit (float64,
+one XLA thread): the compiled solve took 1.0 against 1.4 ms at 1e3 samples and 140
+against 165 ms at 1e5, in the same steps to the same cost.
+
+The normal equations square the condition number of ``J``; fits use this descent
+in float64 only (see :class:`~brdffit.fit._solve.SolveConfig`).
+"""
+
+from __future__ import annotations
+
+import equinox as eqx
+import jax.numpy as jnp
+import lineax as lx
+import optimistix as optx
+from jax import Array
+
+#: :meth:`NormalDampedNewtonDescent.exhausted`: the relative cost reduction below
+#: which no step is worth taking (MINPACK's ``ftol``; scipy's default is 1e-8).
+FTOL = 1e-12
+
+
+class _NormalState(eqx.Module):
+    jtj: Array  # J^T J at the last accepted point, (p, p)
+    jtr: Array  # J^T r there, (p,)
+    reduction: Array  # 0.5 jtr^T jtj^-1 jtr: the cost reduction of the undamped step
+
+
+def _solve(matrix: Array, vector: Array) -> Array:
+    operator = lx.MatrixLinearOperator(matrix, lx.positive_semidefinite_tag)
+    return lx.linear_solve(operator, vector, lx.Cholesky(), throw=False)
+
+
+class NormalDampedNewtonDescent(optx.AbstractDescent):
+    """Damped Newton (Levenberg-Marquardt) steps ``-(J^T J + lambda I)^{-1} J^T r``.
+
+    The solver's ``y`` must be a flat vector (``(p,)``): brdffit's solve iterates on
+    one (see :func:`~brdffit.fit._solve.unravel`). ``lambda = 1 / step_size``, and a
+    step size at or below the dtype's epsilon gives the largest finite ``lambda``
+    (a zero step), both as in optimistix's ``damped_newton_step``.
+    """
+
+    def init(self, y: Array, f_info_struct) -> _NormalState:
+        del f_info_struct
+        p = y.shape[-1]
+        zero = jnp.zeros((), y.dtype)
+        return _NormalState(jnp.zeros((p, p), y.dtype), jnp.zeros((p,), y.dtype), zero + jnp.inf)
+
+    def query(self, y: Array, f_info: optx.FunctionInfo.ResidualJac, state) -> _NormalState:
+        del y, state
+        jac = f_info.jac.as_matrix()
+        jtj, jtr = jac.T @ jac, jac.T @ f_info.residual
+        # NaN if J^T J is singular (a channel that is zero everywhere): then never exhausted
+        reduction = 0.5 * jtr @ _solve(jtj, jtr).value
+        return _NormalState(jtj, jtr, reduction)
+
+    def step(self, step_size: Array, state: _NormalState) -> tuple[Array, optx.RESULTS]:
+        dtype = state.jtj.dtype
+        ok = step_size > jnp.finfo(step_size.dtype).eps
+        damping = jnp.where(ok, 1.0 / jnp.where(ok, step_size, 1.0), jnp.finfo(dtype).max)
+        p = state.jtr.shape[0]
+        solution = _solve(state.jtj + damping.astype(dtype) * jnp.eye(p, dtype=dtype), state.jtr)
+        return -solution.value, optx.RESULTS.promote(solution.result)
+
+    def exhausted(self, state: _NormalState, residual: Array) -> Array:
+        r"""Whether even the undamped step would lower the cost by at most ``FTOL`` of it.
+
+        At a minimum resolved to rounding, optimistix's Cauchy criterion (every change
+        in ``y`` and in the residuals below ``atol + rtol |.|``) can stay unmet while
+        no step can still be verified: a step that should lower the cost by a few ulps
+        of it is rejected, the trust region shrinks, and the rejections run on until
+        the steps fall below ``rtol`` (seen: 5 of 17 steps on a 1e3-sample fit, with
+        ``y`` unchanged). This is MINPACK's ``ftol`` test on the Gauss-Newton step,
+        the largest reduction the linear model offers:
+        :math:`R = \tfrac12 g^T (J^T J)^{-1} g \le \text{FTOL} \cdot \text{cost}`.
+
+        What it leaves: by Cauchy-Schwarz in the :math:`J^T J` metric, the remaining
+        step moves a parameter by at most :math:`\sqrt{2R\,[(J^T J)^{-1}]_{jj}}`, that
+        is at most :math:`\sqrt{\text{FTOL}\,(n - p)}` of its classic standard error:
+        5e-4 of one at 2.5e5 residuals.
+        """
+        cost = 0.5 * jnp.sum(residual * residual)
+        return state.reduction <= FTOL * cost
