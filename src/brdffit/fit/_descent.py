@@ -66,7 +66,9 @@ class NormalDampedNewtonDescent(optx.AbstractDescent):
     def query(self, y: Array, f_info: optx.FunctionInfo.ResidualJac, state) -> _NormalState:
         del y, state
         jac = f_info.jac.as_matrix()
-        jtj, jtr = jac.T @ jac, jac.T @ f_info.residual
+        # r J, not J^T r: XLA's CPU matrix-vector product on a transposed operand copies
+        # it first (measured at 1e4 samples: 0.05 against 0.15 ms)
+        jtj, jtr = jac.T @ jac, f_info.residual @ jac
         # NaN if J^T J is singular (a channel that is zero everywhere): then never exhausted
         reduction = 0.5 * jtr @ _solve(jtj, jtr).value
         return _NormalState(jtj, jtr, reduction)

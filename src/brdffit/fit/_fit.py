@@ -371,10 +371,12 @@ def fit(
     )
     t0 = time.perf_counter()
     with precision(problem.dtype):
-        data = jax.device_put(problem.data)  # once, for the guess and the solve
         if set(problem.config.spec.fitted_names) <= set(problem.init):
-            guessed = {}  # every start value given: no guess needed
+            # every start value given: no guess, and the host arrays go to the solve
+            # directly (a separate device_put costs 0.1 ms more at 1e3 samples)
+            data, guessed = problem.data, {}
         else:
+            data = jax.device_put(problem.data)  # once, for the guess and the solve
             guessed = to_host(compiled_guess(problem.config.spec, False)(data))
         y0s, fixed_u = start_points(problem, guessed)
         out = compiled_solve(problem.config, False)(y0s, fixed_u, data)
