@@ -17,7 +17,8 @@ The start is the truth with m x 1.3, eta - 1 x 0.7, kd x 1.2, ks x 0.8.
   kernels) with scipy's default 2-point finite-difference Jacobian;
   ``ftol = xtol = gtol = 1e-10``; methods "lm" (MINPACK) and "trf". Best of as many
   repeats as brdffit.
-- Final cost ``0.5 sum r^2`` is evaluated with the numpy residual for all three.
+- Final cost ``0.5 sum r^2`` is evaluated with the numpy residual for all three;
+  "cost vs lm" is ``(cost - cost_lm) / cost_lm``: negative where brdffit went lower.
 - Batch case: 100 materials x 2e3 samples (the 86 Ngan materials plus 14 with
   perturbed parameters); brdffit uses one ``fit_many`` call, scipy a loop.
 """
@@ -248,15 +249,16 @@ def main() -> int:
         "Times in milliseconds.",
         "",
         "| case | brdffit LM after compile | brdffit LM incl. compile | scipy lm | "
-        "scipy trf | LM vs scipy lm | vs trf | cost brdffit | cost lm | cost trf |",
-        "|---|---|---|---|---|---|---|---|---|---|",
+        "scipy trf | LM vs scipy lm | vs trf | cost brdffit | cost lm | cost trf | "
+        "cost vs lm (rel.) |",
+        "|---|---|---|---|---|---|---|---|---|---|---|",
     ]
     for r in rows:
         lines.append(
             f"| {r['case']} | {1e3 * r['ours']:.4g} | {1e3 * r['ours_cold']:.0f} | "
             f"{1e3 * r['lm']:.4g} | {1e3 * r['trf']:.4g} | {r['lm'] / r['ours']:.1f}x | "
             f"{r['trf'] / r['ours']:.1f}x | {r['cost_ours']:.6e} | {r['cost_lm']:.6e} | "
-            f"{r['cost_trf']:.6e} |"
+            f"{r['cost_trf']:.6e} | {(r['cost_ours'] - r['cost_lm']) / r['cost_lm']:+.1e} |"
         )
     lines.append("")
     lines.append("The batch row's scipy times are one pass (a loop over the tables).")
@@ -270,14 +272,15 @@ def main() -> int:
         "",
         'brdffit with `solver="dogleg"` (optimistix Dogleg), same start, single fits:',
         "",
-        "| case | brdffit dogleg (ms) | vs scipy lm | vs scipy trf | cost |",
-        "|---|---|---|---|---|",
+        "| case | brdffit dogleg (ms) | vs scipy lm | vs scipy trf | cost | cost vs lm (rel.) |",
+        "|---|---|---|---|---|---|",
     ]
     for r in rows:
         if "dogleg" in r:
             lines.append(
                 f"| {r['case']} | {1e3 * r['dogleg']:.4g} | {r['lm'] / r['dogleg']:.1f}x | "
-                f"{r['trf'] / r['dogleg']:.1f}x | {r['cost_dogleg']:.6e} |"
+                f"{r['trf'] / r['dogleg']:.1f}x | {r['cost_dogleg']:.6e} | "
+                f"{(r['cost_dogleg'] - r['cost_lm']) / r['cost_lm']:+.1e} |"
             )
     text = "\n".join(lines) + "\n"
     tmp = args.out + ".tmp"

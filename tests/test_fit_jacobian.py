@@ -93,5 +93,7 @@ def test_a_fit_resolved_to_rounding_stops_as_converged():
     assert many.iterations < 100
     # both stopped at the same minimum
     assert abs(many.cost - one.cost) <= 1e-12 * one.cost
+    # atol: the red kd runs to its bound 0 (1e-14 and below), where the point at which
+    # the drift stops is arbitrary and only a value far below the others' matters
     for k in one.params:
-        np.testing.assert_allclose(many.params[k], one.params[k], rtol=1e-6)
+        np.testing.assert_allclose(many.params[k], one.params[k], rtol=1e-6, atol=1e-12)
