@@ -8,9 +8,10 @@ Writes ``benchmarks/results/fit_acceptance.md`` (and ``fit_acceptance.json``).
   ``data_synth.synthesize`` on ``data_synth.half_vector_dense(n, seed=0)``, fitted
   one at a time in float64 with the defaults (cosine-weighted, Levenberg-Marquardt,
   multistart 8, theta <= 80°). Pass: every parameter within 1e-3 relative error.
-- Batching: ``fit_many`` on the same 86 tables; largest relative parameter
-  difference to the one-at-a-time fits, and the wall-time ratio (both after
-  compilation: each path is warmed up on the same shapes first).
+- Batching: ``fit_many`` on the same 86 tables, with its defaults and with
+  ``chunk_size=2`` (the vmapped path); largest relative parameter difference to the
+  one-at-a-time fits, and the wall-time ratios (after compilation: each path is
+  warmed up on the same shapes first).
 - Noise: 2 % multiplicative Gaussian noise (``noise=0.02``, seed = material index),
   fitted with ``fit_many``; fraction of parameters within 3 standard errors of the
   truth, sandwich (default) and classic.
@@ -135,34 +136,50 @@ def main() -> int:
 
     flush()
     # ---- batching ---------------------------------------------------------------------
-    warm = clean[: args.chunk or 4]
-    brdffit.fit_many(warm, model_options=opts, chunk_size=args.chunk)  # warm-up
-    # fit_many and the loop in turn, twice: on a shared machine the speed drifts by 10-20 %
-    # over a minute, so each path's best of its runs (the loop's first run above included)
-    t_manys, t_loops = [], [t_loop]
+    warm = clean[:4]
+    batched_chunk = args.chunk or 2  # the vmapped path, which a CPU uses only when asked
+    brdffit.fit_many(warm, model_options=opts)  # warm-up (on a CPU: fit's own program)
+    brdffit.fit_many(warm, model_options=opts, chunk_size=batched_chunk)
+    # the paths in turn, twice: on a shared machine the speed drifts by 10-20 % over a
+    # minute, so each path's best of its runs (the loop's first run above included)
+    t_manys, t_batched, t_loops = [], [], [t_loop]
     for _ in range(2):
         t = time.perf_counter()
-        many = brdffit.fit_many(clean, model_options=opts, chunk_size=args.chunk, progress=True)
+        many = brdffit.fit_many(clean, model_options=opts, progress=True)
         t_manys.append(time.perf_counter() - t)
+        t = time.perf_counter()
+        batched = brdffit.fit_many(
+            clean, model_options=opts, chunk_size=batched_chunk, progress=True
+        )
+        t_batched.append(time.perf_counter() - t)
         t = time.perf_counter()
         for s in clean:
             brdffit.fit(s, model_options=opts)
         t_loops.append(time.perf_counter() - t)
-    diff = 0.0
-    for a, b in zip(singles, many, strict=True):
-        for p in NAMES:
-            x, y = np.atleast_1d(a.params[p]), np.atleast_1d(b.params[p])
-            diff = max(diff, float(np.max(np.abs(x - y) / np.abs(x))))
+
+    def largest_difference(results):
+        diff = 0.0
+        for a, b in zip(singles, results, strict=True):
+            for p in NAMES:
+                x, y = np.atleast_1d(a.params[p]), np.atleast_1d(b.params[p])
+                diff = max(diff, float(np.max(np.abs(x - y) / np.abs(x))))
+        return diff
+
     lines += [
         "## Batching",
         "",
-        f"- `fit_many` ({f'chunks of {args.chunk}' if args.chunk else 'default chunks'}, "
-        f"{os.cpu_count()} workers) vs one-at-a-time: largest relative parameter "
-        f"difference **{diff:.1e}**.",
-        "- wall time after compilation, run in turn (loop, fit_many, loop, fit_many, loop): "
-        f"one at a time {', '.join(f'{t:.1f}' for t in t_loops)} s, fit_many "
-        f"{', '.join(f'{t:.1f}' for t in t_manys)} s: ratio of the best runs "
-        f"**{min(t_loops) / min(t_manys):.2f}x** (one-at-a-time / fit_many).",
+        f"- backend {jax.default_backend()}: `fit_many` with its defaults (on a CPU each table "
+        "by `fit`'s own program, one after another) and with "
+        f"`chunk_size={batched_chunk}` (tables vmapped together, padded, "
+        f"{os.cpu_count()} worker threads) against one-at-a-time `fit`: largest relative "
+        f"parameter difference **{largest_difference(many):.1e}** (defaults) and "
+        f"**{largest_difference(batched):.1e}** (vmapped).",
+        "- wall time after compilation, run in turn (loop, fit_many, vmapped, loop, fit_many, "
+        f"vmapped, loop): one at a time {', '.join(f'{t:.1f}' for t in t_loops)} s, "
+        f"fit_many {', '.join(f'{t:.1f}' for t in t_manys)} s, vmapped "
+        f"{', '.join(f'{t:.1f}' for t in t_batched)} s: ratios of the best runs "
+        f"**{min(t_loops) / min(t_manys):.2f}x** (defaults) and "
+        f"**{min(t_loops) / min(t_batched):.2f}x** (vmapped) (one-at-a-time / fit_many).",
         "",
     ]
 

@@ -88,7 +88,8 @@ def test_a_fit_resolved_to_rounding_stops_as_converged():
     )
     opts = {"fresnel": "schlick"}
     one = brdffit.fit(table, model_options=opts, multistart=1)
-    many = brdffit.fit_many([table], model_options=opts, multistart=1)[0]
+    # chunk_size: the batched path (on a CPU fit_many otherwise runs fit's own program)
+    many = brdffit.fit_many([table], model_options=opts, multistart=1, chunk_size=1)[0]
     assert one.converged and many.converged, (one.message, many.message)
     assert many.iterations < 100
     # both stopped at the same minimum

@@ -306,6 +306,20 @@ def make_result(problem: Problem, out: dict, seconds: float) -> FitResult:
     )
 
 
+def solve_problem(problem: Problem) -> dict:
+    """The (host) outputs of the compiled solve of one problem: guess, starts, solve."""
+    with precision(problem.dtype):
+        if set(problem.config.spec.fitted_names) <= set(problem.init):
+            # every start value given: no guess, and the host arrays go to the solve
+            # directly (a separate device_put costs 0.1 ms more at 1e3 samples)
+            data, guessed = problem.data, {}
+        else:
+            data = jax.device_put(problem.data)  # once, for the guess and the solve
+            guessed = to_host(compiled_guess(problem.config.spec, False)(data))
+        y0s, fixed_u = start_points(problem, guessed)
+        return to_host(compiled_solve(problem.config, False)(y0s, fixed_u, data))
+
+
 def fit(
     samples: Samples,
     model="cook-torrance",
@@ -370,17 +384,7 @@ def fit(
         model_options_=model_options,
     )
     t0 = time.perf_counter()
-    with precision(problem.dtype):
-        if set(problem.config.spec.fitted_names) <= set(problem.init):
-            # every start value given: no guess, and the host arrays go to the solve
-            # directly (a separate device_put costs 0.1 ms more at 1e3 samples)
-            data, guessed = problem.data, {}
-        else:
-            data = jax.device_put(problem.data)  # once, for the guess and the solve
-            guessed = to_host(compiled_guess(problem.config.spec, False)(data))
-        y0s, fixed_u = start_points(problem, guessed)
-        out = compiled_solve(problem.config, False)(y0s, fixed_u, data)
-        out = to_host(out)
+    out = solve_problem(problem)
     result = make_result(problem, out, time.perf_counter() - t0)
     if throw and not result.converged:
         raise RuntimeError(f"`fit` did not converge: {result.message}")

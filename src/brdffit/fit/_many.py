@@ -1,5 +1,13 @@
 """``fit_many``: many tables in one vmapped solve, segment by segment.
 
+On a CPU backend, by default, each table is solved by the program of :func:`brdffit.fit`
+(its multistarts vmapped), one table after another: there a vmapped batch of tables
+runs slower per table than one table (measured on 20k-sample tables, the exploration
+phase: 172 ms for one table alone, 191 ms per table vmapped over a batch of 1 and 219
+ms over 2), and two threads running XLA programs side by side were slower than one
+(0.90-0.93x), so the batched path cost 7-12 % against a loop of ``fit``. Passing
+``chunk_size`` (or running on an accelerator) selects the batched path below.
+
 Tables are cut to their fit domains, padded to one sample count with
 zero-weight rows (which contribute nothing to the residual, the guess or the
 statistics), stacked, and solved in chunks of equal shape, so one compilation
@@ -30,7 +38,7 @@ import jax.numpy as jnp
 import numpy as np
 from tqdm.auto import tqdm
 
-from ._fit import make_result, precision, prepare, start_points
+from ._fit import make_result, precision, prepare, solve_problem, start_points
 from ._result import FitResult
 from ._solve import compiled_guess, compiled_segments, to_host
 
@@ -85,13 +93,13 @@ def fit_many(
     Args:
         samples_list: a sequence of :class:`brdffit.Samples` with the same channels.
         model, **kwargs: as for :func:`brdffit.fit` (``init`` may be a list, one per table).
-        chunk_size: tables solved together (default: at most 32, as many as fit in
-            about 64 MiB on a CPU or 512 MiB on an accelerator, and on a CPU no more than
-            leave a chunk for every worker).
-        workers: chunks solved at the same time, each from its own thread (default: the
-            CPU count on a CPU backend, 1 on an accelerator). On a CPU this puts the other
-            cores to work (measured 1.1-1.3x with 2 workers on 2 cores). float32 fits,
-            whose steps use a QR solve, always run on one worker (see the code).
+        chunk_size: tables solved together in one vmapped solve (default: on a CPU
+            backend none, each table with ``fit``'s program, see the module docstring;
+            on an accelerator at most 32, as many as fit in about 512 MiB). Given on a
+            CPU, at most as many as fit in about 64 MiB.
+        workers: chunks solved at the same time, each from its own thread (default: 1;
+            with an explicit ``chunk_size`` on a CPU, the CPU count). float32 fits, whose
+            steps use a QR solve, always run on one worker (see the code).
         progress: show a progress bar over tables (default: when there are several chunks).
 
     Returns:
@@ -126,8 +134,11 @@ def fit_many(
     n_max = max(p.data["values"].shape[0] for p in problems)
     n_ch = problems[0].data["values"].shape[1]
     backend = jax.default_backend()
+    # on a CPU the default solves each table with fit()'s own program, one at a time
+    # (see the module docstring); an explicit chunk_size, or an accelerator, batches
+    one_by_one = chunk_size is None and backend == "cpu"
     if workers is None:
-        workers = (os.cpu_count() or 1) if backend == "cpu" else 1
+        workers = (os.cpu_count() or 1) if backend == "cpu" and not one_by_one else 1
     workers = int(workers)
     if workers < 1:
         raise ValueError(f"`fit_many(workers=...)` must be >= 1, got {workers}.")
@@ -137,6 +148,8 @@ def fit_many(
         # fit() from two threads too), while the normal-equation solves of float64 ran
         # concurrently without trouble in every run
         workers = 1
+    if one_by_one:
+        chunk_size = 1
     if chunk_size is None:
         per_table = n_max * n_ch * max(config.spec.n_params, 1) * problems[0].multistart
         budget = _CHUNK_BYTES_CPU if backend == "cpu" else _CHUNK_BYTES_ACCELERATOR
@@ -153,6 +166,8 @@ def fit_many(
     solve_fns = compiled_segments(config, _SEGMENT_STEPS)
 
     def solve(c):
+        if one_by_one:
+            return [solve_problem(problems[c])]
         with precision(problems[0].dtype):  # thread-local: entered in the worker
             return _solve_chunk(problems, c, chunk_size, n_max, guess_fn, solve_fns)
 
