@@ -9,6 +9,7 @@ from _fit_cases import measure, ngan
 from helpers import assert_allclose
 
 import brdffit
+import data_synth
 
 SCHEMA = {
     "model",
@@ -104,6 +105,31 @@ def test_fit_many_agrees_with_fit(table, workers):
             # the batched solve runs the same steps; only summation order differs
             assert_allclose(r.params[k], one.params[k], rtol=1e-6)
         assert r.converged == one.converged
+
+
+def test_fit_many_by_default_compiles_once_for_tables_of_different_sizes():
+    # On a CPU the default solves table by table with fit's program; the tables are
+    # padded to the largest one, so one compiled program serves them all, and the
+    # zero-weight padding changes no result.
+    from brdffit.fit._fit import prepare
+    from brdffit.fit._solve import compiled_solve
+
+    truths = [ngan("alumina-oxide"), ngan("black-soft-plastic"), ngan("blue-acrylic")]
+    tables = [
+        data_synth.synthesize(t, data_synth.half_vector_dense(n, seed=k), noise=0.01, seed=k)
+        for k, (t, n) in enumerate(zip(truths, (700, 900, 1100), strict=True))
+    ]
+    config = prepare(tables[0], multistart=1).config
+    before = compiled_solve(config, False)._cache_size()
+    many = brdffit.fit_many(tables, multistart=1)
+    assert compiled_solve(config, False)._cache_size() == before + 1
+    for s, r in zip(tables, many, strict=True):
+        one = brdffit.fit(s, multistart=1)
+        assert r.n_samples == one.n_samples
+        assert r.converged and one.converged
+        for k in one.params:
+            # same steps on a padded table: only the summation order differs
+            assert_allclose(r.params[k], one.params[k], rtol=1e-6)
 
 
 def test_fit_many_rejects_zero_workers(table):

@@ -32,6 +32,7 @@ import os
 import sys
 import time
 from concurrent.futures import ThreadPoolExecutor, as_completed
+from dataclasses import replace
 
 import jax
 import jax.numpy as jnp
@@ -167,7 +168,10 @@ def fit_many(
 
     def solve(c):
         if one_by_one:
-            return [solve_problem(problems[c])]
+            # padded to the call's largest table, as in a batch: one program for all
+            # (a loop of fit compiles once per fit-domain size)
+            problem = problems[c]
+            return [solve_problem(replace(problem, data=_pad(problem.data, n_max)))]
         with precision(problems[0].dtype):  # thread-local: entered in the worker
             return _solve_chunk(problems, c, chunk_size, n_max, guess_fn, solve_fns)
 
