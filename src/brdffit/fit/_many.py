@@ -5,7 +5,7 @@ On a CPU backend, by default, each table is solved by the program of :func:`brdf
 runs slower per table than one table (measured on 20k-sample tables, the exploration
 phase: 172 ms for one table alone, 191 ms per table vmapped over a batch of 1 and 219
 ms over 2), and two threads running XLA programs side by side were slower than one
-(0.90-0.93x), so the batched path cost 7-12 % against a loop of ``fit``. Passing
+(0.90-0.93x), so the batched path cost 7-17 % against a loop of ``fit``. Passing
 ``chunk_size`` (or running on an accelerator) selects the batched path below.
 
 Tables are cut to their fit domains, padded to one sample count with
