@@ -43,7 +43,8 @@ class _NormalState(eqx.Module):
     reduction: Array  # 0.5 jtr^T jtj^-1 jtr: the cost reduction of the undamped step
 
 
-def _solve(matrix: Array, vector: Array) -> Array:
+def _solve(matrix: Array, vector: Array) -> lx.Solution:
+    """``matrix^-1 vector`` for a positive (semi)definite ``matrix``, by Cholesky."""
     operator = lx.MatrixLinearOperator(matrix, lx.positive_semidefinite_tag)
     return lx.linear_solve(operator, vector, lx.Cholesky(), throw=False)
 

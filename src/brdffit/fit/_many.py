@@ -163,17 +163,21 @@ def fit_many(
         progress = n_chunks > 1
 
     t0 = time.perf_counter()
-    guess_fn = compiled_guess(config.spec, True)
-    solve_fns = compiled_segments(config, _SEGMENT_STEPS)
+    if one_by_one:
 
-    def solve(c):
-        if one_by_one:
+        def solve(c):
             # padded to the call's largest table, as in a batch: one program for all
             # (a loop of fit compiles once per fit-domain size)
             problem = problems[c]
             return [solve_problem(replace(problem, data=_pad(problem.data, n_max)))]
-        with precision(problems[0].dtype):  # thread-local: entered in the worker
-            return _solve_chunk(problems, c, chunk_size, n_max, guess_fn, solve_fns)
+
+    else:
+        guess_fn = compiled_guess(config.spec, True)
+        solve_fns = compiled_segments(config, _SEGMENT_STEPS)
+
+        def solve(c):
+            with precision(problems[0].dtype):  # thread-local: entered in the worker
+                return _solve_chunk(problems, c, chunk_size, n_max, guess_fn, solve_fns)
 
     by_chunk = {}
     bar = tqdm(total=len(problems), disable=not progress, file=sys.stderr, desc="fit_many")
