@@ -1,60 +1,71 @@
-"""The solver's residual Jacobian on large tables, formed block by block (``_solve``).
+"""The solver's residual Jacobian, formed from one forward product per parameter (``_solve``).
 
-From ``JACOBIAN_BLOCKS_FROM`` residual rows the residual's JVP multiplies by a Jacobian
-built one parameter block at a time. It is checked here against central finite
-differences of the residual (independent of any derivative code), and a fit that runs
-on it must still recover the truth.
+The residual's JVP builds ``J`` from the JVPs along each parameter's indicator, which
+holds only because a model's channels share no per-channel coordinate. It is checked
+here against central finite differences of the residual (independent of any derivative
+code) for every model and parametrisation, and the normal equations that the
+Levenberg-Marquardt descent forms from it against numpy's on the dense matrix.
 """
 
 import jax
 import jax.numpy as jnp
+import lineax as lx
 import numpy as np
+import optimistix as optx
 import pytest
 from _fit_cases import max_rel_error, ngan
 
 import brdffit
 import data_synth
 from brdffit.fit._fit import prepare, start_points
+from brdffit.fit._descent import NormalDampedNewtonDescent
 from brdffit.fit._solve import (
-    JACOBIAN_BLOCKS_FROM,
     _residual_fn,
+    channel_index,
     compiled_guess,
     data_scale,
     ravel_starts,
 )
 
 N_LARGE = 4000  # ~3500 samples in the fit domain: ~10.5k residual rows
+N_SMALL = 300
 
 
 def _large(model, noise=None):
     return data_synth.synthesize(model, data_synth.half_vector_dense(N_LARGE, seed=3), noise=noise)
 
 
-@pytest.mark.parametrize(
-    "model, kwargs",
-    [
-        ("cook-torrance", {}),
-        ("cook-torrance", {"coupled": True}),
-        ("cook-torrance", {"eta_per_channel": True}),
-        ("blinn-phong", {}),
-    ],
-    ids=["ct", "ct-coupled", "ct-eta-per-channel", "blinn-phong"],
-)
-def test_blocked_jacobian_matches_finite_differences(model, kwargs):
-    table = _large(ngan("blue-acrylic"), noise=0.01)
+CASES = [
+    ("cook-torrance", {}),
+    ("cook-torrance", {"coupled": True}),
+    ("cook-torrance", {"eta_per_channel": True}),
+    ("cook-torrance", {"fixed": ("m",), "init": {"m": 0.3}}),
+    ("blinn-phong", {}),
+    ("phong", {}),
+    ("lambert", {}),
+]
+IDS = ["ct", "ct-coupled", "ct-eta-per-channel", "ct-m-fixed", "blinn-phong", "phong", "lambert"]
+
+
+def _linearised(model, kwargs, n=N_SMALL):
+    table = data_synth.synthesize(
+        ngan("blue-acrylic"), data_synth.half_vector_dense(n, seed=3), noise=0.01
+    )
     problem = prepare(table, model, metric="cosine-weighted", multistart=1, **kwargs)
     config = problem.config
     data = {k: jnp.asarray(v) for k, v in problem.data.items()}
-    assert data["values"].size >= JACOBIAN_BLOCKS_FROM  # the blocked path is the one tested
     data["scale"] = data_scale(config.metric, data)
     guessed = jax.device_get(compiled_guess(config.spec, False)(data))
     y0s, fixed = start_points(problem, guessed)
     v = ravel_starts(config, y0s)[0] + 0.05  # away from the guess, nothing special
-    fn = _residual_fn(config)
-    args = (fixed, data)
+    return config, _residual_fn(config), v, (fixed, data)
 
+
+@pytest.mark.parametrize("model, kwargs", CASES, ids=IDS)
+def test_jacobian_matches_finite_differences(model, kwargs):
+    config, fn, v, args = _linearised(model, kwargs)
     jac = np.asarray(jax.jit(jax.jacfwd(fn))(v, args))
-    h = 1e-6
+    h = 1e-5  # roundoff, not truncation, limits smaller steps on the kd columns
     fd = np.stack(
         [
             (np.asarray(fn(v.at[k].add(h), args)) - np.asarray(fn(v.at[k].add(-h), args))) / (2 * h)
@@ -62,18 +73,32 @@ def test_blocked_jacobian_matches_finite_differences(model, kwargs):
         ],
         axis=1,
     )
-    assert jac.shape == fd.shape == (data["values"].size, v.size)
+    assert jac.shape == fd.shape == (args[1]["values"].size, v.size)
     # per column, relative to its largest entry (columns differ by orders of magnitude)
     scale = np.max(np.abs(fd), axis=0)
     assert np.all(scale > 0)
     assert np.max(np.abs(jac - fd) / scale) < 1e-6
 
 
+@pytest.mark.parametrize("model, kwargs", CASES, ids=IDS)
+def test_descent_normal_equations_match_the_dense_jacobian(model, kwargs):
+    config, fn, v, args = _linearised(model, kwargs)
+    r, lin = jax.linearize(lambda y: fn(y, args), v)
+    operator = lx.FunctionLinearOperator(lin, jax.eval_shape(lambda: v))
+    info = optx.FunctionInfo.ResidualJac(r, operator)
+    descent = NormalDampedNewtonDescent(channels=channel_index(config))
+    state = descent.query(v, info, descent.init(v, None))
+    jac = np.asarray(jax.jacfwd(fn)(v, args))
+    r = np.asarray(r)
+    jtj, jtr = jac.T @ jac, jac.T @ r
+    np.testing.assert_allclose(np.asarray(state.jtj), jtj, rtol=1e-10, atol=1e-12 * abs(jtj).max())
+    np.testing.assert_allclose(np.asarray(state.jtr), jtr, rtol=1e-10, atol=1e-12 * abs(jtr).max())
+
+
 @pytest.mark.parametrize("solver", ["levenberg-marquardt", "dogleg"])
 def test_large_table_recovers_the_truth(solver):
     truth = ngan("alumina-oxide")  # m = 0.0076: the narrowest lobe of the set
     res = brdffit.fit(_large(truth), solver=solver, multistart=1)
-    assert res.n_samples * 3 >= JACOBIAN_BLOCKS_FROM
     assert res.converged, res.message
     assert max_rel_error(res, truth) < 1e-6
 

@@ -27,8 +27,10 @@ in float64 only (see :class:`~brdffit.fit._solve.SolveConfig`).
 from __future__ import annotations
 
 import equinox as eqx
+import jax
 import jax.numpy as jnp
 import lineax as lx
+import numpy as np
 import optimistix as optx
 from jax import Array
 
@@ -41,6 +43,39 @@ class _NormalState(eqx.Module):
     jtj: Array  # J^T J at the last accepted point, (p, p)
     jtr: Array  # J^T r there, (p,)
     reduction: Array  # 0.5 jtr^T jtj^-1 jtr: the cost reduction of the undamped step
+
+
+def _channel_normal(channels, y: Array, f_info) -> tuple[Array, Array]:
+    r"""``(J^T J, J^T r)`` of a Jacobian whose channels share no per-channel coordinate.
+
+    A BRDF's channel ``c`` depends on the per-channel parameters (``kd``, ``ks``) only
+    through their entry ``c``, so row ``k C + c`` of ``J`` has one non-zero per
+    parameter ``a``: :math:`q_{a,k,c} = \partial r_{k,c} / \partial u_{a,c}` (the
+    coordinate ``channels[a][c]``; a shared parameter has the same coordinate in every
+    channel). ``J`` applied to the indicator of parameter ``a`` (ones on its
+    coordinates) is therefore ``q_a``: ``A`` products give the whole Jacobian, where
+    ``as_matrix`` needs ``p``, and its normal equations are per-channel ``A x A``
+    Gram matrices scattered into ``p x p``. With ``A = 4`` and ``p = 8`` (Cook-Torrance,
+    three channels) that is half the products and a quarter of the multiply-adds.
+    """
+    index = np.asarray(channels)  # (A, C)
+    n_par, n_ch = index.shape
+    p = y.shape[-1]
+    dtype = f_info.residual.dtype
+    indicator = np.zeros((n_par, p))
+    scatter = np.zeros((n_ch, n_par, p))  # one-hot: (c, a) -> coordinate
+    for a in range(n_par):
+        indicator[a, index[a]] = 1.0
+        scatter[np.arange(n_ch), a, index[a]] = 1.0
+    q = jax.vmap(f_info.jac.mv)(jnp.asarray(indicator, dtype)).reshape(n_par, -1, n_ch)
+    # channel-major (C, A, n), so that the Gram matrices are one batched product without
+    # a transposed copy of its operands
+    r = f_info.residual.reshape(-1, n_ch)
+    gram = jnp.einsum("akc,bkc->cab", q, q)
+    grad = jnp.einsum("akc,kc->ca", q, r)
+    scatter = jnp.asarray(scatter, dtype)
+    jtj = jnp.einsum("cap,cab,cbq->pq", scatter, gram, scatter)
+    return jtj, jnp.einsum("cap,ca->p", scatter, grad)
 
 
 def _solve(matrix: Array, vector: Array) -> lx.Solution:
@@ -56,7 +91,14 @@ class NormalDampedNewtonDescent(optx.AbstractDescent):
     one (see :func:`~brdffit.fit._solve.unravel`). ``lambda = 1 / step_size``, and a
     step size at or below the dtype's epsilon gives the largest finite ``lambda``
     (a zero step), both as in optimistix's ``damped_newton_step``.
+
+    ``channels`` (static), when given, says that the residuals are ``C`` channels
+    interleaved (row ``k C + c``) and that channel ``c`` depends on coordinate
+    ``channels[a][c]`` of each parameter ``a`` and on no other: see
+    :func:`_channel_normal`.
     """
+
+    channels: tuple[tuple[int, ...], ...] | None = eqx.field(static=True, default=None)
 
     def init(self, y: Array, f_info_struct) -> _NormalState:
         del f_info_struct
@@ -65,11 +107,14 @@ class NormalDampedNewtonDescent(optx.AbstractDescent):
         return _NormalState(jnp.zeros((p, p), y.dtype), jnp.zeros((p,), y.dtype), zero + jnp.inf)
 
     def query(self, y: Array, f_info: optx.FunctionInfo.ResidualJac, state) -> _NormalState:
-        del y, state
-        jac = f_info.jac.as_matrix()
-        # r J, not J^T r: XLA's CPU matrix-vector product on a transposed operand copies
-        # it first (measured at 1e4 samples: 0.05 against 0.15 ms)
-        jtj, jtr = jac.T @ jac, f_info.residual @ jac
+        del state
+        if self.channels is None:
+            jac = f_info.jac.as_matrix()
+            # r J, not J^T r: XLA's CPU matrix-vector product on a transposed operand
+            # copies it first (measured at 1e4 samples: 0.05 against 0.15 ms)
+            jtj, jtr = jac.T @ jac, f_info.residual @ jac
+        else:
+            jtj, jtr = _channel_normal(self.channels, y, f_info)
         # NaN if J^T J is singular (a channel that is zero everywhere): then never exhausted
         reduction = 0.5 * jtr @ _solve(jtj, jtr).value
         return _NormalState(jtj, jtr, reduction)

@@ -94,7 +94,8 @@ def make_solver(config: SolveConfig):
         search = optx.ClassicalTrustRegion(**LM_TRUST_REGION)
         solver = eqx.tree_at(lambda s: s.search, solver, search)
         if config.normal_equations:
-            solver = eqx.tree_at(lambda s: s.descent, solver, NormalDampedNewtonDescent())
+            descent = NormalDampedNewtonDescent(channels=channel_index(config))
+            solver = eqx.tree_at(lambda s: s.descent, solver, descent)
     return solver
 
 
@@ -125,60 +126,67 @@ def ravel_starts(config: SolveConfig, y0s: dict):
     return jnp.concatenate([jnp.reshape(y0s[n], (n_starts, -1)) for n in config.free], axis=1)
 
 
-#: Residual rows from which the Jacobian is formed block by block (see _residual_fn).
-JACOBIAN_BLOCKS_FROM = 8192
+def channel_index(config: SolveConfig) -> tuple[tuple[int, ...], ...]:
+    """``index[a][c]``: the flat coordinate of free parameter ``a`` that channel ``c`` uses.
+
+    A per-channel parameter (``kd``, ``ks``, a per-channel ``eta``) has one coordinate
+    per channel; a shared one (``m``, ``eta``, ``shininess``) the same in every channel.
+    """
+    n_ch = config.spec.n_channels
+    index, at = [], 0
+    for size in _sizes(config):
+        index.append(tuple(at + c for c in range(n_ch)) if size > 1 else (at,) * n_ch)
+        at += size
+    return tuple(index)
 
 
 def _residual_fn(config: SolveConfig):
     """``fn(v, (fixed, data))``: the flat scaled residuals at the flat coordinates ``v``.
 
-    On large tables (at least :data:`JACOBIAN_BLOCKS_FROM` residual rows) its JVP is
-    ``J t`` with ``J`` formed once per linearisation, one forward pass per parameter
-    (``kd``, ``ks``, ``m``, ...) with the others held constant. A forward pass over the
-    flat vector carries all ``p`` tangents through the whole model, although the
-    per-channel ``kd`` and ``ks`` enter it only linearly; by blocks, only ``m`` and
-    ``eta`` travel through the lobe. optimistix then multiplies by ``J`` instead of
-    re-evaluating the linearised model for every product. Measured with optimistix's
-    own loop at 1e5 samples: 118 against 154 ms for a dogleg fit, 169 against 226 ms
-    for Levenberg-Marquardt; at 1e3 samples, where every solve is a few hundred small
-    operations, the blocks cost more than they save (1.3 against 0.9 ms).
+    Its JVP is ``J t`` with ``J`` formed once per linearisation from ``A`` forward
+    products, one per free parameter, not one per coordinate. Every model here treats
+    its channels alike: channel ``c`` of the residual depends on a per-channel
+    parameter only through its entry ``c`` (see :func:`channel_index`). So the JVP
+    along the indicator of parameter ``a`` (ones on all its coordinates) is exactly
+    the non-zero column of each channel, ``q_a``, of shape ``(n, C)``, and
+    ``J t = sum_a q_a t[index[a]]``. For Cook-Torrance with three channels that is 4
+    tangents instead of 8, and the linearisation holds ``q`` (``n C A`` numbers, half
+    of ``J``). :class:`~brdffit.fit._descent.NormalDampedNewtonDescent` forms the
+    normal equations from ``q`` in the same way. The tests check ``J`` against
+    central finite differences of the residual for every model.
     """
     spec = config.spec
+    index = np.asarray(channel_index(config))  # (A, C)
+    indicator = np.zeros((len(index), sum(_sizes(config))))
+    for a, coords in enumerate(index):
+        indicator[a, coords] = 1.0
 
-    def by_name(params, args):
+    def channels(v, args):
         fixed, data = args
-        model = spec.build(spec.physical(params, fixed))
+        model = spec.build(spec.physical(unravel(config, v), fixed))
         f = model(data["wi"], data["wo"])
         r = residual(config.metric, f, data["values"], data["wi"][:, 2], data["weight"])
-        return (r / data["scale"]).reshape(-1)
-
-    def fn(v, args):
-        return by_name(unravel(config, v), args)
-
-    def jacobian(v, args):
-        params = unravel(config, v)
-        blocks = []
-        for name in config.free:
-            block = jax.jacfwd(lambda x, name=name: by_name({**params, name: x}, args))(
-                params[name]
-            )
-            blocks.append(block.reshape(block.shape[0], -1))
-        return jnp.concatenate(blocks, axis=1)
+        return r / data["scale"]  # (n, C)
 
     @jax.custom_jvp
-    def blocked(v, args):
-        return fn(v, args)
+    def fn(v, args):
+        return channels(v, args).reshape(-1)
 
-    @blocked.defjvp
-    def _blocked_jvp(primals, tangents):
+    @fn.defjvp
+    def _fn_jvp(primals, tangents):
         v, args = primals
-        return fn(v, args), jacobian(v, args) @ tangents[0]
+        (t, _) = tangents
+        ones = jnp.asarray(indicator, v.dtype)
+        r, q = jax.vmap(
+            lambda e: jax.jvp(lambda v_: channels(v_, args), (v,), (e,)), out_axes=(None, 0)
+        )(ones)  # r (n, C), q (A, n, C)
+        # sum_a q_a t[index[a]], written out: as a contraction over a, XLA's CPU backend
+        # emits a reduction that took longer than the model (50 us at 1e3 samples)
+        # (a per-channel parameter's coordinates are consecutive, a shared one's repeated)
+        out = sum(q[a] * t[c[0] : c[-1] + 1] for a, c in enumerate(index))
+        return r.reshape(-1), out.reshape(-1)
 
-    def choose(v, args):
-        rows = args[1]["values"].size
-        return (blocked if rows >= JACOBIAN_BLOCKS_FROM else fn)(v, args)
-
-    return choose
+    return fn
 
 
 @functools.partial(jax.jit, static_argnums=0)
