@@ -45,37 +45,43 @@ class _NormalState(eqx.Module):
     reduction: Array  # 0.5 jtr^T jtj^-1 jtr: the cost reduction of the undamped step
 
 
-def _channel_normal(channels, y: Array, f_info) -> tuple[Array, Array]:
+def channel_normal(channels, jac, residual: Array, p: int, *, sandwich: bool = False):
     r"""``(J^T J, J^T r)`` of a Jacobian whose channels share no per-channel coordinate.
 
-    A BRDF's channel ``c`` depends on the per-channel parameters (``kd``, ``ks``) only
-    through their entry ``c``, so row ``k C + c`` of ``J`` has one non-zero per
-    parameter ``a``: :math:`q_{a,k,c} = \partial r_{k,c} / \partial u_{a,c}` (the
-    coordinate ``channels[a][c]``; a shared parameter has the same coordinate in every
-    channel). ``J`` applied to the indicator of parameter ``a`` (ones on its
-    coordinates) is therefore ``q_a``: ``A`` products give the whole Jacobian, where
-    ``as_matrix`` needs ``p``, and its normal equations are per-channel ``A x A``
-    Gram matrices scattered into ``p x p``. With ``A = 4`` and ``p = 8`` (Cook-Torrance,
-    three channels) that is half the products and a quarter of the multiply-adds.
+    The residuals are ``C`` channels one after another (row ``c n + k`` is channel
+    ``c`` of sample ``k``). A BRDF's channel ``c`` depends on a per-channel parameter
+    (``kd``, ``ks``) only through its entry ``c``, so each row of ``J`` has one
+    non-zero per parameter ``a``: :math:`q_{a,c,k} = \partial r_{c,k} / \partial
+    u_{a,c}` at the coordinate ``channels[a][c]`` (a shared parameter has the same
+    coordinate in every channel). ``J`` applied to the indicator of parameter ``a``
+    (ones on its coordinates) is therefore ``q_a``: ``A`` products give the whole
+    Jacobian, where ``as_matrix`` needs ``p``, and its normal equations are per-channel
+    ``A x A`` Gram matrices scattered into ``p x p``. With ``A = 4`` and ``p = 8``
+    (Cook-Torrance, three channels) that is half the products and a quarter of the
+    multiply-adds. ``jac`` is any lineax operator; ``sandwich=True`` adds the "meat"
+    :math:`J^T \mathrm{diag}(r^2) J` of the sandwich covariance, formed alike.
     """
     index = np.asarray(channels)  # (A, C)
     n_par, n_ch = index.shape
-    p = y.shape[-1]
-    dtype = f_info.residual.dtype
+    dtype = residual.dtype
     indicator = np.zeros((n_par, p))
     scatter = np.zeros((n_ch, n_par, p))  # one-hot: (c, a) -> coordinate
     for a in range(n_par):
         indicator[a, index[a]] = 1.0
         scatter[np.arange(n_ch), a, index[a]] = 1.0
-    q = jax.vmap(f_info.jac.mv)(jnp.asarray(indicator, dtype)).reshape(n_par, -1, n_ch)
-    # channel-major (C, A, n), so that the Gram matrices are one batched product without
-    # a transposed copy of its operands
-    r = f_info.residual.reshape(-1, n_ch)
-    gram = jnp.einsum("akc,bkc->cab", q, q)
-    grad = jnp.einsum("akc,kc->ca", q, r)
+    q = jax.vmap(jac.mv)(jnp.asarray(indicator, dtype)).reshape(n_par, n_ch, -1)
+    r = residual.reshape(n_ch, -1)
     scatter = jnp.asarray(scatter, dtype)
-    jtj = jnp.einsum("cap,cab,cbq->pq", scatter, gram, scatter)
-    return jtj, jnp.einsum("cap,ca->p", scatter, grad)
+
+    def spread(gram):  # (C, A, A) -> (p, p)
+        return jnp.einsum("cap,cab,cbq->pq", scatter, gram, scatter)
+
+    jtj = spread(jnp.einsum("ack,bck->cab", q, q))
+    jtr = jnp.einsum("cap,ca->p", scatter, jnp.einsum("ack,ck->ca", q, r))
+    if not sandwich:
+        return jtj, jtr
+    qr = q * r
+    return jtj, jtr, spread(jnp.einsum("ack,bck->cab", qr, qr))
 
 
 def _solve(matrix: Array, vector: Array) -> lx.Solution:
@@ -92,10 +98,10 @@ class NormalDampedNewtonDescent(optx.AbstractDescent):
     step size at or below the dtype's epsilon gives the largest finite ``lambda``
     (a zero step), both as in optimistix's ``damped_newton_step``.
 
-    ``channels`` (static), when given, says that the residuals are ``C`` channels
-    interleaved (row ``k C + c``) and that channel ``c`` depends on coordinate
+    ``channels`` (static), when given, says that the residuals are ``C`` channels one
+    after another (row ``c n + k``) and that channel ``c`` depends on coordinate
     ``channels[a][c]`` of each parameter ``a`` and on no other: see
-    :func:`_channel_normal`.
+    :func:`channel_normal`.
     """
 
     channels: tuple[tuple[int, ...], ...] | None = eqx.field(static=True, default=None)
@@ -114,7 +120,7 @@ class NormalDampedNewtonDescent(optx.AbstractDescent):
             # copies it first (measured at 1e4 samples: 0.05 against 0.15 ms)
             jtj, jtr = jac.T @ jac, f_info.residual @ jac
         else:
-            jtj, jtr = _channel_normal(self.channels, y, f_info)
+            jtj, jtr = channel_normal(self.channels, f_info.jac, f_info.residual, y.shape[-1])
         # NaN if J^T J is singular (a channel that is zero everywhere): then never exhausted
         reduction = 0.5 * jtr @ _solve(jtj, jtr).value
         return _NormalState(jtj, jtr, reduction)

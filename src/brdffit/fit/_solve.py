@@ -25,7 +25,7 @@ import numpy as np
 import optimistix as optx
 from jax.flatten_util import ravel_pytree
 
-from ._descent import NormalDampedNewtonDescent
+from ._descent import NormalDampedNewtonDescent, channel_normal
 from ._init import guess
 from ._metrics import residual, transform_data
 from ._parameters import ModelSpec
@@ -166,7 +166,7 @@ def _residual_fn(config: SolveConfig):
         model = spec.build(spec.physical(unravel(config, v), fixed))
         f = model(data["wi"], data["wo"])
         r = residual(config.metric, f, data["values"], data["wi"][:, 2], data["weight"])
-        return r / data["scale"]  # (n, C)
+        return (r / data["scale"]).T  # (C, n)
 
     @jax.custom_jvp
     def fn(v, args):
@@ -179,11 +179,11 @@ def _residual_fn(config: SolveConfig):
         ones = jnp.asarray(indicator, v.dtype)
         r, q = jax.vmap(
             lambda e: jax.jvp(lambda v_: channels(v_, args), (v,), (e,)), out_axes=(None, 0)
-        )(ones)  # r (n, C), q (A, n, C)
+        )(ones)  # r (C, n), q (A, C, n)
         # sum_a q_a t[index[a]], written out: as a contraction over a, XLA's CPU backend
         # emits a reduction that took longer than the model (50 us at 1e3 samples)
         # (a per-channel parameter's coordinates are consecutive, a shared one's repeated)
-        out = sum(q[a] * t[c[0] : c[-1] + 1] for a, c in enumerate(index))
+        out = sum(q[a] * t[c[0] : c[-1] + 1, None] for a, c in enumerate(index))
         return r.reshape(-1), out.reshape(-1)
 
     return fn
@@ -193,32 +193,36 @@ def _residual_fn(config: SolveConfig):
 def _solve_from(config: SolveConfig, y0, fixed: dict, data: dict, limit):
     """Up to ``limit`` (a run-time number) solver steps from ``y0``.
 
-    Returns ``(y, result, steps, cost, (r, J))`` as ``optimistix.least_squares`` with
-    ``max_steps=limit`` would, plus the residuals and Jacobian at ``y`` (see
-    :func:`_final_info`). It is jitted on its own so that the multistart exploration
+    Returns ``(y, result, steps, cost, (r, J^T J, J^T diag(r^2) J))`` as
+    ``optimistix.least_squares`` with ``max_steps=limit`` would, plus the residuals and
+    the covariance's pieces at ``y`` (see :func:`_final_info`). It is jitted on its own so that the multistart exploration
     (vmapped, ``limit = explore_steps``) and the final run (``limit = max_steps``) share
     one trace: JAX batches the traced program for the former instead of tracing the
     solver again, which halves the tracing time.
     """
     carry = _steps(config, _start(config, y0, fixed, data), fixed, data, limit)
-    r, jac = _final_info(config, carry, fixed, data)
-    return carry["y"], _final_result(carry), carry["steps"], 0.5 * jnp.sum(r * r), (r, jac)
+    info = _final_info(config, carry, fixed, data)
+    r = info[0]
+    return carry["y"], _final_result(carry), carry["steps"], 0.5 * jnp.sum(r * r), info
 
 
 def _final_info(config: SolveConfig, carry: dict, fixed: dict, data: dict):
-    """``(r, J)``, the scaled residuals and their Jacobian at ``carry["y"]``.
+    """``(r, J^T J, J^T diag(r^2) J)`` of the scaled residuals ``r`` at ``carry["y"]``.
 
-    They are the solver's own: optimistix keeps the linearisation at the last accepted
-    point, which is ``y``, so neither is evaluated again. If no step ran (a non-finite
-    start) there is none, and both are NaN.
+    They come from the solver's own linearisation: optimistix keeps the one at the last
+    accepted point, which is ``y``, so nothing is evaluated again, and ``J`` is never
+    formed (see :func:`~brdffit.fit._descent.channel_normal`). If no step ran (a
+    non-finite start) there is none, and all three are NaN.
     """
     solver, fn, args, init = _stepper(config, carry["y"], fixed, data)
     static = eqx.partition(init(carry["y"]), eqx.is_array)[1]
     info = eqx.combine(static, carry["state"]).f_info
+    p = carry["y"].shape[-1]
+    jtj, _, meat = channel_normal(
+        channel_index(config), info.jac, info.residual, p, sandwich=True
+    )
     ran = carry["steps"] > 0
-    r = jnp.where(ran, info.residual, jnp.nan)
-    jac = jnp.where(ran, info.jac.as_matrix(), jnp.nan)
-    return r, jac
+    return tuple(jnp.where(ran, a, jnp.nan) for a in (info.residual, jtj, meat))
 
 
 def _explore(config: SolveConfig, y0s: dict, fixed: dict, data: dict):
@@ -249,15 +253,15 @@ def _solve_one(config: SolveConfig, y0s: dict, fixed: dict, data: dict) -> dict:
     ``S * max_steps`` while still letting every start compete.
     """
     y_best, steps0, costs, best = _explore(config, y0s, fixed, data)
-    y, result, steps1, cost, (r, jac) = _solve_from(config, y_best, fixed, data, config.max_steps)
+    y, result, steps1, cost, info = _solve_from(config, y_best, fixed, data, config.max_steps)
     if costs is None:
         costs = cost[None]
-    return _summary(config, y, r, jac, fixed, data, result, steps0 + steps1, cost, costs, best)
+    return _summary(config, y, info, fixed, data, result, steps0 + steps1, cost, costs, best)
 
 
-def _summary(config, y, r, jac, fixed, data, result, steps, cost, costs, best) -> dict:
-    """The outputs of a solve that ended at ``y``, with scaled residuals ``r`` and their
-    Jacobian ``jac`` there: covariances, fit quality, costs."""
+def _summary(config, y, info, fixed, data, result, steps, cost, costs, best) -> dict:
+    """The outputs of a solve that ended at ``y``, with ``info = (r, J^T J,
+    J^T diag(r^2) J)`` there (see :func:`_final_info`): covariances, fit quality, costs."""
 
     # covariance in unconstrained coordinates, mapped to physical units
     def phys_flat(v):
@@ -266,7 +270,7 @@ def _summary(config, y, r, jac, fixed, data, result, steps, cost, costs, best) -
     phys = config.spec.physical(unravel(config, y), fixed)
     _, unravel_phys = ravel_pytree(phys)
     n_res = jnp.sum(data["weight"] > 0) * data["values"].shape[1]
-    cov_s, cov_c = covariances(jac, r, jax.jacfwd(phys_flat)(y), n_res)
+    cov_s, cov_c = covariances(*info, jax.jacfwd(phys_flat)(y), n_res)
 
     # fit quality, per channel, over samples with non-zero weight
     model = config.spec.build(phys)
@@ -453,12 +457,12 @@ def _advance_one(config: SolveConfig, segment: int, carry: dict, fixed: dict, da
 def _finish_one(config: SolveConfig, carry: dict, fixed: dict, data: dict) -> dict:
     """The outputs of :func:`_solve_one` from a finished segmented solve."""
     y = carry["y"]
-    r, jac = _final_info(config, carry, fixed, data)
-    cost = 0.5 * jnp.sum(r * r)
+    info = _final_info(config, carry, fixed, data)
+    cost = 0.5 * jnp.sum(info[0] * info[0])
     costs = carry["costs"] if carry["costs"].shape[0] > 1 else cost[None]
     steps = carry["steps0"] + carry["steps"]
     result = _final_result(carry)
-    return _summary(config, y, r, jac, fixed, data, result, steps, cost, costs, carry["best"])
+    return _summary(config, y, info, fixed, data, result, steps, cost, costs, carry["best"])
 
 
 @functools.cache

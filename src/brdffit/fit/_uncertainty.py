@@ -24,21 +24,20 @@ from __future__ import annotations
 import jax.numpy as jnp
 
 
-def covariances(jac, r, transform_jac, n_res):
+def covariances(r, jtj, meat, transform_jac, n_res):
     """``(sandwich, classic)`` covariance matrices in physical units.
 
     Args:
-        jac: ``(n, p)`` residual Jacobian in unconstrained coordinates.
         r: ``(n,)`` residuals at the solution.
+        jtj: ``(p, p)`` normal matrix ``J^T J`` of the residual Jacobian ``J`` in
+            unconstrained coordinates.
+        meat: ``(p, p)`` ``J^T diag(r^2) J``.
         transform_jac: ``(q, p)`` Jacobian of the physical parameters.
         n_res: number of residuals that carry weight (padding excluded).
     """
-    jtj = jac.T @ jac
     bread = jnp.linalg.pinv(jtj, hermitian=True)
-    jr = jac * r[:, None]
-    meat = jr.T @ jr
     cov_sandwich = bread @ meat @ bread
-    p = jac.shape[1]
+    p = jtj.shape[0]
     s2 = jnp.sum(r * r) / jnp.maximum(n_res - p, 1)
     cov_classic = bread * s2
     t = transform_jac
