@@ -253,21 +253,24 @@ def start_points(problem: Problem, guessed: dict) -> tuple[dict, dict]:
     for name in spec.fitted_names:
         kind = spec.param(name).kind
         try:
+            # the starting value itself first: its range error names the value given
+            u = to_unconstrained(kind, phys[name])
             if name in problem.fixed:
-                to_unconstrained(kind, phys[name])  # range check only
                 fixed[name] = phys[name].astype(problem.dtype)  # held exactly, in physical units
+            elif len(points) == 1:
+                y0s[name] = u[None].astype(problem.dtype)
             else:
-                y0s[name] = np.stack([to_unconstrained(kind, p[name]) for p in points]).astype(
-                    problem.dtype
-                )
+                values = np.stack([p[name] for p in points])  # (S, ...): one call for all
+                y0s[name] = to_unconstrained(kind, values).astype(problem.dtype)
         except ValueError as err:
             raise ValueError(f"`fit(init=...)`: {name!r}: {err}") from None
     return y0s, fixed
 
 
 def _message(result, converged) -> str:
-    text = optx.RESULTS[result]
-    return (text or "successful") if converged else (text or "failed")
+    if converged:  # optimistix's text for success is empty (and looking it up costs 25 us)
+        return "successful"
+    return optx.RESULTS[result] or "failed"
 
 
 def make_result(problem: Problem, out: dict, seconds: float) -> FitResult:

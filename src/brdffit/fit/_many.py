@@ -1,12 +1,11 @@
 """``fit_many``: many tables in one vmapped solve, segment by segment.
 
 On a CPU backend, by default, each table is solved by the program of :func:`brdffit.fit`
-(its multistarts vmapped), one table after another: there a vmapped batch of tables
-runs slower per table than one table (measured on 20k-sample tables, the exploration
-phase: 172 ms for one table alone, 191 ms per table vmapped over a batch of 1 and 219
-ms over 2), and two threads running XLA programs side by side were slower than one
-(0.90-0.93x), so the batched path cost 7-17 % against a loop of ``fit``. Passing
-``chunk_size`` (or running on an accelerator) selects the batched path below.
+(its multistarts vmapped), one table per worker thread, with one worker per core: there
+a vmapped batch of tables runs slower per table than one table (measured on 20k-sample
+tables, 16 of them: 1.86-1.89 s in vmapped batches of 2 against 1.70-1.79 s for a loop
+of ``fit``), while two threads each solving one table at a time took 1.45-1.49 s.
+Passing ``chunk_size`` (or running on an accelerator) selects the batched path below.
 
 Tables are cut to their fit domains, padded to one sample count with
 zero-weight rows (which contribute nothing to the residual, the guess or the
@@ -98,9 +97,10 @@ def fit_many(
             backend none, each table with ``fit``'s program, see the module docstring;
             on an accelerator at most 32, as many as fit in about 512 MiB). Given on a
             CPU, at most as many as fit in about 64 MiB.
-        workers: chunks solved at the same time, each from its own thread (default: 1;
-            with an explicit ``chunk_size`` on a CPU, the CPU count). float32 fits, whose
-            steps use a QR solve, always run on one worker (see the code).
+        workers: chunks (or, by default on a CPU, tables) solved at the same time, each
+            from its own thread (default: the CPU count on a CPU, 1 on an accelerator).
+            float32 fits, whose steps use a QR solve, always run on one worker (see the
+            code).
         progress: show a progress bar over tables (default: when there are several chunks).
 
     Returns:
@@ -139,7 +139,7 @@ def fit_many(
     # (see the module docstring); an explicit chunk_size, or an accelerator, batches
     one_by_one = chunk_size is None and backend == "cpu"
     if workers is None:
-        workers = (os.cpu_count() or 1) if backend == "cpu" and not one_by_one else 1
+        workers = (os.cpu_count() or 1) if backend == "cpu" else 1
     workers = int(workers)
     if workers < 1:
         raise ValueError(f"`fit_many(workers=...)` must be >= 1, got {workers}.")
