@@ -75,8 +75,9 @@ def test_a_singular_normal_matrix_never_counts_as_exhausted():
 
 def test_levenberg_marquardt_stops_at_the_last_accepted_point():
     # A noisy 1e3-sample fit: once the undamped step promises less than FTOL of the
-    # cost, the fit stops there. Without the rule it went on to reject 5 steps in a row
-    # (17 steps, 10 accepted), leaving y unchanged.
+    # cost, the fit stops there (9 steps). Without the rule it went on for 2 more steps,
+    # which lowered the cost by 2.4e-14 of it (with the damping cut only 10x after a good
+    # step, it had rejected 5 steps in a row instead, leaving y unchanged).
     truth = brdffit.ngan2005(fresnel="schlick")["blue-acrylic"]
     table = data_synth.synthesize(truth, data_synth.half_vector_dense(1000, seed=1), noise=0.01)
     start = {
@@ -88,7 +89,7 @@ def test_levenberg_marquardt_stops_at_the_last_accepted_point():
     opts = {"fresnel": "schlick"}
     fast = brdffit.fit(table, init=start, multistart=1, model_options=opts)
     assert fast.converged, fast.message
-    assert fast.iterations <= 13
+    assert fast.iterations <= 10
     # the same minimum as Dogleg, which stops by optimistix's own criterion
     dogleg = brdffit.fit(table, init=start, multistart=1, model_options=opts, solver="dogleg")
     assert dogleg.converged

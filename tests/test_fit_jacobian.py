@@ -116,10 +116,31 @@ def test_a_fit_resolved_to_rounding_stops_as_converged():
     # chunk_size: the batched path (on a CPU fit_many otherwise runs fit's own program)
     many = brdffit.fit_many([table], model_options=opts, multistart=1, chunk_size=1)[0]
     assert one.converged and many.converged, (one.message, many.message)
-    assert many.iterations < 100
+    # 13 steps each; without the stall rule, 25 (and before the FTOL rule, max_steps)
+    assert one.iterations <= 18 and many.iterations <= 18
     # both stopped at the same minimum
     assert abs(many.cost - one.cost) <= 1e-12 * one.cost
     # atol: the red kd runs to its bound 0 (1e-14 and below), where the point at which
     # the drift stops is arbitrary and only a value far below the others' matters
     for k in one.params:
         np.testing.assert_allclose(many.params[k], one.params[k], rtol=1e-6, atol=1e-12)
+
+
+@pytest.mark.parametrize("solver", ["dogleg", "levenberg-marquardt"])
+def test_a_parameter_at_its_bound_or_a_dark_channel_does_not_break_the_solve(solver):
+    # black-obsidian's red kd runs to its bound 0 (log kd to -inf), and a channel that
+    # is zero everywhere leaves its kd and ks nothing to fit: either way J^T J turns
+    # singular, and a Cholesky factorisation in Dogleg's step returned NaN ("non-finite").
+    truth = brdffit.ngan2005(fresnel="schlick")["black-obsidian"]
+    table = data_synth.synthesize(truth, data_synth.half_vector_dense(N_LARGE, seed=0), noise=0.02)
+    opts = {"fresnel": "schlick"}
+    values = np.asarray(table.values).copy()
+    values[:, 0] = 0.0
+    dark = brdffit.Samples(table.wi, table.wo, values, channels=table.channels)
+    for t in (table, dark):
+        res = brdffit.fit(t, model_options=opts, solver=solver, multistart=1)
+        assert res.converged, res.message
+        ref = brdffit.fit(t, model_options=opts, multistart=1)  # LM
+        assert abs(res.cost - ref.cost) <= 1e-9 * ref.cost
+    # the dark channel's specular part is fitted away (its diffuse part is at 0 anyway)
+    assert res.params["ks"][0] < 1e-6 * res.params["ks"][1:].min()

@@ -35,8 +35,10 @@ import optimistix as optx
 from jax import Array
 
 #: :meth:`NormalDampedNewtonDescent.exhausted`: the relative cost reduction below
-#: which no step is worth taking (MINPACK's ``ftol``; scipy's default is 1e-8).
-FTOL = 1e-12
+#: which no step is worth taking (MINPACK's ``ftol``; scipy's default is 1e-8). At
+#: 1e-12 the speed benchmark's 1e4-sample fit stopped 1.3e-13 (relative) above the cost
+#: that one more step reached, after which the reduction left was 1.8e-23 of the cost.
+FTOL = 1e-14
 
 
 class _NormalState(eqx.Module):
@@ -148,7 +150,7 @@ class NormalDampedNewtonDescent(optx.AbstractDescent):
         What it leaves: by Cauchy-Schwarz in the :math:`J^T J` metric, the remaining
         step moves a parameter by at most :math:`\sqrt{2R\,[(J^T J)^{-1}]_{jj}}`, that
         is at most :math:`\sqrt{\text{FTOL}\,(n - p)}` of its classic standard error:
-        5e-4 of one at 2.5e5 residuals.
+        5e-5 of one at 2.5e5 residuals.
         """
         cost = 0.5 * jnp.sum(residual * residual)
         return state.reduction <= FTOL * cost

@@ -52,8 +52,11 @@ class SolveConfig:
     ``metric`` is static: each metric compiles its own program, in which the residual
     fuses with the model (a run-time switch between metrics cost 17 % of a solve at 1e5
     samples). ``normal_equations`` selects the linear solve of each step: the normal
-    equations ``J^T J x = J^T r`` when true (``lineax.Normal(lineax.Cholesky())``, and for
-    Levenberg-Marquardt :class:`~brdffit.fit._descent.NormalDampedNewtonDescent`),
+    equations ``J^T J x = J^T r`` when true (for Levenberg-Marquardt
+    :class:`~brdffit.fit._descent.NormalDampedNewtonDescent`; for Dogleg and Gauss-Newton
+    ``lineax.Normal(lineax.SVD())``, whose pseudo-inverse of the ``p x p`` matrix leaves a
+    coordinate that the data do not determine, such as ``log kd`` of a kd at its bound 0
+    or of a dark channel, where it is, while a Cholesky factor there returned NaN),
     ``lineax.QR()`` of ``J`` otherwise. The normal equations square the condition number
     of ``J``; in float64 that leaves ample digits for a step of an iterative solve and
     costs a Cholesky of a ``p x p`` matrix instead of a QR of an ``n x p`` one, so
@@ -72,13 +75,16 @@ class SolveConfig:
 
 
 #: Levenberg-Marquardt's trust-region update: optimistix's ``ClassicalTrustRegion`` with
-#: the damping cut 10x (not 3.5x) after a step whose actual reduction is at least half
+#: the damping cut 100x (not 3.5x) after a step whose actual reduction is at least half
 #: (not 99 %) of the predicted one, and raised 10x (not 4x) after a rejected step.
 #: optimistix damps with ``lambda I``, and the columns of ``J`` differ by 100x (``kd``
 #: against ``m``), so with the stock constants the weak directions crept for many steps:
 #: on 29 Ngan materials at 1e4 samples this took 414 steps in all instead of 605, to the
-#: same costs.
-LM_TRUST_REGION = {"high_cutoff": 0.5, "high_constant": 10.0, "low_constant": 0.1}
+#: same costs. Cutting the damping 10x, the steps near a minimum still shrank the cost
+#: reduction only 10x each, the rate at which the damping fell; cut 100x, the same 29
+#: noisy tables took 236 steps instead of 354, and 86 noisy 2e4-sample tables 711
+#: instead of 870, with every final cost within 1.2e-12 of the other's (relative).
+LM_TRUST_REGION = {"high_cutoff": 0.5, "high_constant": 100.0, "low_constant": 0.1}
 
 
 def make_solver(config: SolveConfig):
@@ -88,7 +94,7 @@ def make_solver(config: SolveConfig):
     :class:`~brdffit.fit._descent.NormalDampedNewtonDescent`, which forms ``J^T J`` once
     per accepted point instead of once per step.
     """
-    linear = lx.Normal(lx.Cholesky()) if config.normal_equations else lx.QR()
+    linear = lx.Normal(lx.SVD()) if config.normal_equations else lx.QR()
     solver = SOLVERS[config.solver](rtol=config.rtol, atol=config.atol, linear_solver=linear)
     if config.solver == "levenberg-marquardt":
         search = optx.ClassicalTrustRegion(**LM_TRUST_REGION)
@@ -323,7 +329,7 @@ def compiled_solve(config: SolveConfig, batched: bool):
 # written: bit-identical parameters and iteration counts), except that it also stops
 # where the trust region has stalled at the minimum (_stalled), where optimistix would
 # run on to max_steps, and, for Levenberg-Marquardt in float64, where no step can lower
-# the cost by more than 1e-12 of it (_exhausted). _solve_from runs it in one go; for
+# the cost by more than 1e-14 of it (_exhausted). _solve_from runs it in one go; for
 # fit_many, phase 2 is cut into segments of a few steps, so that a batch can drop its
 # finished tables between segments.
 
