@@ -87,6 +87,19 @@ class SolveConfig:
 LM_TRUST_REGION = {"high_cutoff": 0.5, "high_constant": 100.0, "low_constant": 0.1}
 
 
+class _DenseNormal(lx.Normal):
+    """``lineax.Normal`` on the materialised operator.
+
+    ``lineax.Normal`` materialises the operator first only for a Cholesky inner solver;
+    for another (here SVD) it multiplies by the operator and its transpose ``p`` times
+    to form ``J^T J``, which made Dogleg fits 1.5x slower (measured at 1e5 samples: 155
+    against 105 ms).
+    """
+
+    def init(self, operator, options):
+        return super().init(lx.MatrixLinearOperator(operator.as_matrix()), options)
+
+
 def make_solver(config: SolveConfig):
     """The optimistix solver of ``config``.
 
@@ -94,7 +107,7 @@ def make_solver(config: SolveConfig):
     :class:`~brdffit.fit._descent.NormalDampedNewtonDescent`, which forms ``J^T J`` once
     per accepted point instead of once per step.
     """
-    linear = lx.Normal(lx.SVD()) if config.normal_equations else lx.QR()
+    linear = _DenseNormal(lx.SVD()) if config.normal_equations else lx.QR()
     solver = SOLVERS[config.solver](rtol=config.rtol, atol=config.atol, linear_solver=linear)
     if config.solver == "levenberg-marquardt":
         search = optx.ClassicalTrustRegion(**LM_TRUST_REGION)
