@@ -11,7 +11,7 @@ residual (f - f_ref) cos theta_i over theta_i, theta_o <= 80°, float64. Data:
 The start is the truth with m x 1.3, eta - 1 x 0.7, kd x 1.2, ks x 0.8.
 
 - brdffit: ``multistart=1`` and ``init=start``; "after compilation" is the best of
-  10 repeated calls up to 1e4 samples and of 3 above, "incl. compilation" the first
+  30 repeated calls up to 1e4 samples and of 3 above, "incl. compilation" the first
   call in a fresh process state.
 - scipy: the numpy residual below (written here, independently of brdffit's
   kernels) with scipy's default 2-point finite-difference Jacobian;
@@ -157,7 +157,7 @@ def main() -> int:
         ours_fit(s, start)
         t_cold = time.perf_counter() - t
         # small cases take milliseconds: more repeats, so one noisy call does not decide
-        n_reps = reps if n > 10000 or args.quick else 10
+        n_reps = reps if n > 10000 or args.quick else 30
         t_ours, r = best_of(lambda s=s, start=start: ours_fit(s, start), n_reps)
         x_ours = to_x({k: np.broadcast_to(r.params[k], np.shape(start[k])) for k in start})
         row = {
@@ -241,7 +241,7 @@ def main() -> int:
         "# Fit speed: brdffit.fit vs scipy.optimize.least_squares",
         "",
         f"Machine: `os.cpu_count()` = {os.cpu_count()} (shared with other jobs, so timings "
-        f"are noisy; best of 10 or {reps}), jax {jax.__version__}, scipy {scipy.__version__}, "
+        f"are noisy; best of 30 or {reps}), jax {jax.__version__}, scipy {scipy.__version__}, "
         "float64, CPU, XLA_FLAGS=" + os.environ.get("XLA_FLAGS", "") + ".",
         "",
         (__doc__ or "").split("\n\n", 1)[1].strip(),

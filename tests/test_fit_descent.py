@@ -57,20 +57,20 @@ def test_exhausted_compares_the_gauss_newton_reduction_with_the_cost():
     g = jac.T @ r
     reduction = 0.5 * g @ np.linalg.solve(jac.T @ jac, g)
     np.testing.assert_allclose(float(state.reduction), reduction, rtol=1e-10)
-    assert not bool(descent.exhausted(state, jnp.asarray(r)))
+    assert not bool(descent.exhausted(state))
     # at the linear least-squares solution the residual is orthogonal to J: nothing left
     x = np.linalg.lstsq(jac, r, rcond=None)[0]
     r_min = r - jac @ x
     descent, state = _queried(jnp.asarray(jac), r_min)
     assert float(state.reduction) <= FTOL * 0.5 * (r_min @ r_min)
-    assert bool(descent.exhausted(state, jnp.asarray(r_min)))
+    assert bool(descent.exhausted(state))
 
 
 def test_a_singular_normal_matrix_never_counts_as_exhausted():
     jac = np.zeros((10, 2))
     jac[:, 0] = 1.0  # second column zero: J^T J singular
     descent, state = _queried(jnp.asarray(jac), np.ones(10))
-    assert not bool(descent.exhausted(state, jnp.ones(10)))
+    assert not bool(descent.exhausted(state))
 
 
 def test_levenberg_marquardt_stops_at_the_last_accepted_point():

@@ -45,6 +45,7 @@ class _NormalState(eqx.Module):
     jtj: Array  # J^T J at the last accepted point, (p, p)
     jtr: Array  # J^T r there, (p,)
     reduction: Array  # 0.5 jtr^T jtj^-1 jtr: the cost reduction of the undamped step
+    cost: Array  # 0.5 r^T r there
 
 
 def channel_normal(channels, jac, residual: Array, p: int, *, sandwich: bool = False):
@@ -112,7 +113,8 @@ class NormalDampedNewtonDescent(optx.AbstractDescent):
         del f_info_struct
         p = y.shape[-1]
         zero = jnp.zeros((), y.dtype)
-        return _NormalState(jnp.zeros((p, p), y.dtype), jnp.zeros((p,), y.dtype), zero + jnp.inf)
+        jtj, jtr = jnp.zeros((p, p), y.dtype), jnp.zeros((p,), y.dtype)
+        return _NormalState(jtj, jtr, zero + jnp.inf, zero)
 
     def query(self, y: Array, f_info: optx.FunctionInfo.ResidualJac, state) -> _NormalState:
         del state
@@ -125,7 +127,8 @@ class NormalDampedNewtonDescent(optx.AbstractDescent):
             jtj, jtr = channel_normal(self.channels, f_info.jac, f_info.residual, y.shape[-1])
         # NaN if J^T J is singular (a channel that is zero everywhere): then never exhausted
         reduction = 0.5 * jtr @ _solve(jtj, jtr).value
-        return _NormalState(jtj, jtr, reduction)
+        cost = 0.5 * jnp.sum(f_info.residual * f_info.residual)
+        return _NormalState(jtj, jtr, reduction, cost)
 
     def step(self, step_size: Array, state: _NormalState) -> tuple[Array, optx.RESULTS]:
         dtype = state.jtj.dtype
@@ -135,7 +138,7 @@ class NormalDampedNewtonDescent(optx.AbstractDescent):
         solution = _solve(state.jtj + damping.astype(dtype) * jnp.eye(p, dtype=dtype), state.jtr)
         return -solution.value, optx.RESULTS.promote(solution.result)
 
-    def exhausted(self, state: _NormalState, residual: Array) -> Array:
+    def exhausted(self, state: _NormalState) -> Array:
         r"""Whether even the undamped step would lower the cost by at most ``FTOL`` of it.
 
         At a minimum resolved to rounding, optimistix's Cauchy criterion (every change
@@ -152,5 +155,4 @@ class NormalDampedNewtonDescent(optx.AbstractDescent):
         is at most :math:`\sqrt{\text{FTOL}\,(n - p)}` of its classic standard error:
         5e-5 of one at 2.5e5 residuals.
         """
-        cost = 0.5 * jnp.sum(residual * residual)
-        return state.reduction <= FTOL * cost
+        return state.reduction <= FTOL * state.cost

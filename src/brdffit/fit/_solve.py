@@ -400,7 +400,7 @@ def _exhausted(solver, state):
     """
     if not isinstance(solver.descent, NormalDampedNewtonDescent):
         return jnp.asarray(False)
-    return solver.descent.exhausted(state.descent_state, state.f_info.residual)
+    return solver.descent.exhausted(state.descent_state)
 
 
 def _done(config: SolveConfig, carry: dict):
