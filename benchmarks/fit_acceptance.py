@@ -89,7 +89,8 @@ def main() -> int:
         f"`data_synth.half_vector_dense({args.n}, seed=0)`; "
         f"{clean[0].values.shape[0]} samples, of which those with theta_i, theta_o <= 80° "
         "are fitted.",
-        f"Load average at start: {os.getloadavg()[0]:.1f} (other helpers' jobs share the 2 cores).",
+        f"Load average at start: {os.getloadavg()[0]:.1f} (the machine is shared: its other "
+        "tenants add to it).",
         "",
     ]
 
@@ -169,7 +170,7 @@ def main() -> int:
         "## Batching",
         "",
         f"- backend {jax.default_backend()}: `fit_many` with its defaults (on a CPU each table "
-        "by `fit`'s own program, one after another) and with "
+        "by `fit`'s own program, one per worker thread, one worker per core) and with "
         f"`chunk_size={batched_chunk}` (tables vmapped together, padded, "
         f"{os.cpu_count()} worker threads) against one-at-a-time `fit`: largest relative "
         f"parameter difference **{largest_difference(many):.1e}** (defaults) and "

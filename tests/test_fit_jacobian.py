@@ -17,8 +17,8 @@ from _fit_cases import max_rel_error, ngan
 
 import brdffit
 import data_synth
-from brdffit.fit._fit import prepare, start_points
 from brdffit.fit._descent import NormalDampedNewtonDescent
+from brdffit.fit._fit import prepare, start_points
 from brdffit.fit._solve import (
     _residual_fn,
     channel_index,

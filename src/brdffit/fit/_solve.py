@@ -214,10 +214,10 @@ def _solve_from(config: SolveConfig, y0, fixed: dict, data: dict, limit):
 
     Returns ``(y, result, steps, cost, (r, J^T J, J^T diag(r^2) J))`` as
     ``optimistix.least_squares`` with ``max_steps=limit`` would, plus the residuals and
-    the covariance's pieces at ``y`` (see :func:`_final_info`). It is jitted on its own so that the multistart exploration
-    (vmapped, ``limit = explore_steps``) and the final run (``limit = max_steps``) share
-    one trace: JAX batches the traced program for the former instead of tracing the
-    solver again, which halves the tracing time.
+    the covariance's pieces at ``y`` (see :func:`_final_info`). It is jitted on its own
+    so that the multistart exploration (vmapped, ``limit = explore_steps``) and the
+    final run (``limit = max_steps``) share one trace: JAX batches the traced program
+    for the former instead of tracing the solver again, which halves the tracing time.
     """
     carry = _steps(config, _start(config, y0, fixed, data), fixed, data, limit)
     info = _final_info(config, carry, fixed, data)
@@ -237,9 +237,7 @@ def _final_info(config: SolveConfig, carry: dict, fixed: dict, data: dict):
     static = eqx.partition(init(carry["y"]), eqx.is_array)[1]
     info = eqx.combine(static, carry["state"]).f_info
     p = carry["y"].shape[-1]
-    jtj, _, meat = channel_normal(
-        channel_index(config), info.jac, info.residual, p, sandwich=True
-    )
+    jtj, _, meat = channel_normal(channel_index(config), info.jac, info.residual, p, sandwich=True)
     ran = carry["steps"] > 0
     return tuple(jnp.where(ran, a, jnp.nan) for a in (info.residual, jtj, meat))
 
