@@ -48,6 +48,14 @@ class _NormalState(eqx.Module):
     cost: Array  # 0.5 r^T r there
 
 
+def indicators(channels, p: int) -> np.ndarray:
+    """``(A, p)``: row ``a`` is one on the coordinates of parameter ``a``, zero elsewhere."""
+    out = np.zeros((len(channels), p))
+    for a, coords in enumerate(channels):
+        out[a, list(coords)] = 1.0
+    return out
+
+
 def channel_normal(channels, jac, residual: Array, p: int, *, sandwich: bool = False):
     r"""``(J^T J, J^T r)`` of a Jacobian whose channels share no per-channel coordinate.
 
@@ -67,12 +75,11 @@ def channel_normal(channels, jac, residual: Array, p: int, *, sandwich: bool = F
     index = np.asarray(channels)  # (A, C)
     n_par, n_ch = index.shape
     dtype = residual.dtype
-    indicator = np.zeros((n_par, p))
     scatter = np.zeros((n_ch, n_par, p))  # one-hot: (c, a) -> coordinate
     for a in range(n_par):
-        indicator[a, index[a]] = 1.0
         scatter[np.arange(n_ch), a, index[a]] = 1.0
-    q = jax.vmap(jac.mv)(jnp.asarray(indicator, dtype)).reshape(n_par, n_ch, -1)
+    q = jax.vmap(jac.mv)(jnp.asarray(indicators(channels, p), dtype))
+    q = q.reshape(n_par, n_ch, -1)
     r = residual.reshape(n_ch, -1)
     scatter = jnp.asarray(scatter, dtype)
 

@@ -25,7 +25,7 @@ import numpy as np
 import optimistix as optx
 from jax.flatten_util import ravel_pytree
 
-from ._descent import NormalDampedNewtonDescent, channel_normal
+from ._descent import NormalDampedNewtonDescent, channel_normal, indicators
 from ._init import guess
 from ._metrics import residual, transform_data
 from ._parameters import ModelSpec
@@ -167,18 +167,21 @@ def _residual_fn(config: SolveConfig):
     its channels alike: channel ``c`` of the residual depends on a per-channel
     parameter only through its entry ``c`` (see :func:`channel_index`). So the JVP
     along the indicator of parameter ``a`` (ones on all its coordinates) is exactly
-    the non-zero column of each channel, ``q_a``, of shape ``(n, C)``, and
+    the non-zero column of each channel, ``q_a``, of shape ``(C, n)``, and
     ``J t = sum_a q_a t[index[a]]``. For Cook-Torrance with three channels that is 4
     tangents instead of 8, and the linearisation holds ``q`` (``n C A`` numbers, half
     of ``J``). :class:`~brdffit.fit._descent.NormalDampedNewtonDescent` forms the
     normal equations from ``q`` in the same way. The tests check ``J`` against
     central finite differences of the residual for every model.
+
+    The residuals are channel-major (row ``c n + k``): with the channels innermost,
+    XLA's CPU reductions over them (the trust region's ``||J d + r||^2``) ran 7x
+    slower. The JVP is with respect to ``v`` only: ``args`` (the data and the fixed
+    parameters) are never differentiated.
     """
     spec = config.spec
-    index = np.asarray(channel_index(config))  # (A, C)
-    indicator = np.zeros((len(index), sum(_sizes(config))))
-    for a, coords in enumerate(index):
-        indicator[a, coords] = 1.0
+    index = channel_index(config)  # (A, C)
+    indicator = indicators(index, sum(_sizes(config)))
 
     def channels(v, args):
         fixed, data = args
