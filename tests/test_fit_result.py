@@ -120,9 +120,9 @@ def test_fit_many_by_default_compiles_once_for_tables_of_different_sizes():
         for k, (t, n) in enumerate(zip(truths, (700, 900, 1100), strict=True))
     ]
     config = prepare(tables[0], multistart=1).config
-    before = compiled_solve(config, False)._cache_size()
+    before = compiled_solve(config)._cache_size()
     many = brdffit.fit_many(tables, multistart=1)
-    assert compiled_solve(config, False)._cache_size() == before + 1
+    assert compiled_solve(config)._cache_size() == before + 1
     for s, r in zip(tables, many, strict=True):
         one = brdffit.fit(s, multistart=1)
         assert r.n_samples == one.n_samples

@@ -108,10 +108,11 @@ class NormalDampedNewtonDescent(optx.AbstractDescent):
     step size at or below the dtype's epsilon gives the largest finite ``lambda``
     (a zero step), both as in optimistix's ``damped_newton_step``.
 
-    ``channels`` (static), when given, says that the residuals are ``C`` channels one
-    after another (row ``c n + k``) and that channel ``c`` depends on coordinate
-    ``channels[a][c]`` of each parameter ``a`` and on no other: see
-    :func:`channel_normal`.
+    ``channels`` (static) says that the residuals are ``C`` channels one after another
+    (row ``c n + k``) and that channel ``c`` depends on coordinate ``channels[a][c]`` of
+    each parameter ``a`` and on no other: see :func:`channel_normal`. Without it, ``J``
+    is taken as one channel with every coordinate a parameter of its own, that is as a
+    dense matrix.
     """
 
     channels: tuple[tuple[int, ...], ...] | None = eqx.field(static=True, default=None)
@@ -125,13 +126,9 @@ class NormalDampedNewtonDescent(optx.AbstractDescent):
 
     def query(self, y: Array, f_info: optx.FunctionInfo.ResidualJac, state) -> _NormalState:
         del state
-        if self.channels is None:
-            jac = f_info.jac.as_matrix()
-            # r J, not J^T r: XLA's CPU matrix-vector product on a transposed operand
-            # copies it first (measured at 1e4 samples: 0.05 against 0.15 ms)
-            jtj, jtr = jac.T @ jac, f_info.residual @ jac
-        else:
-            jtj, jtr = channel_normal(self.channels, f_info.jac, f_info.residual, y.shape[-1])
+        p = y.shape[-1]
+        channels = self.channels or tuple((j,) for j in range(p))
+        jtj, jtr = channel_normal(channels, f_info.jac, f_info.residual, p)
         # NaN if J^T J is singular (a channel that is zero everywhere): then never exhausted
         reduction = 0.5 * jtr @ _solve(jtj, jtr).value
         cost = 0.5 * jnp.sum(f_info.residual * f_info.residual)

@@ -320,7 +320,7 @@ def solve_problem(problem: Problem) -> dict:
             data = jax.device_put(problem.data)  # once, for the guess and the solve
             guessed = to_host(compiled_guess(problem.config.spec, False)(data))
         y0s, fixed_u = start_points(problem, guessed)
-        return to_host(compiled_solve(problem.config, False)(y0s, fixed_u, data))
+        return to_host(compiled_solve(problem.config)(y0s, fixed_u, data))
 
 
 def fit(

@@ -331,10 +331,10 @@ DATA_AXES = {"wi": 0, "wo": 0, "values": 0, "weight": 0}
 
 
 @functools.cache
-def compiled_solve(config: SolveConfig, batched: bool):
-    """The jitted solve for ``config``; ``batched`` adds a leading material axis."""
-    fn = _scaled(config.metric, functools.partial(_solve_one, config))
-    return jax.jit(jax.vmap(fn, in_axes=(0, 0, DATA_AXES)) if batched else fn)
+def compiled_solve(config: SolveConfig):
+    """The jitted solve of one table for ``config`` (``fit_many`` batches with
+    :func:`compiled_segments`)."""
+    return jax.jit(_scaled(config.metric, functools.partial(_solve_one, config)))
 
 
 # The iteration: optimistix's own (``optimistix._iterate``: solver.init / step /
