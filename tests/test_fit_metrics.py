@@ -49,6 +49,17 @@ def test_weights_multiply_every_metric(metric):
 
 
 @pytest.mark.parametrize("metric", METRICS)
+def test_channel_axis_first(metric):
+    # channels first: (C, N) in and out; the per-sample cos and weight run along N
+    w = np.array([2.0, 0.5])
+    got = residual(metric, F.T, REF.T, COS, w, channel_axis=0)
+    assert_allclose(got, residual(metric, F, REF, COS, w).T, rtol=1e-15)
+    if metric == "cosine-weighted":  # and against the hand values
+        want = np.array([[0.25 * 0.8 * 2, 0.014 * 0.1 * 0.5], [-1.0 * 0.8 * 2, -0.02 * 0.1 * 0.5]])
+        assert_allclose(got, want, rtol=1e-12)
+
+
+@pytest.mark.parametrize("metric", METRICS)
 def test_metrics_finite_gradient_at_zero_and_negative(metric):
     # gradient w.r.t. the model value where the model value is exactly 0 and the data negative
     g = jax.grad(lambda f: jnp.sum(residual(metric, f, REF, COS) ** 2))(jnp.asarray(F))

@@ -313,6 +313,31 @@ def test_many_channels_match_single_channel_models(n_channels):
     assert_allclose(evaluate(bf.Lambert(kd), wi, wo), np.tile(kd / math.pi, (3, 1)), rtol=1e-14)
 
 
+@pytest.mark.parametrize("name", list(ZOO))
+def test_channels_first_is_the_transposed_layout(name):
+    wi = np.stack([sph(t, 0) for t in (10, 40, 70, 95)])  # the last one below the horizon
+    wo = np.stack([sph(t, 180) for t in (20, 35, 60, 30)])
+    model = ZOO[name]()
+    f = np.asarray(model(wi, wo))
+    first = np.asarray(jax.jit(lambda m, a, b: m.channels_first(a, b))(model, wi, wo))
+    assert first.shape == (3, 4)
+    # the same arithmetic laid out channel by channel (compiled apart: FMAs may differ)
+    assert_allclose(first, f.T, rtol=1e-14)
+    assert np.all(first[:, 3] == 0.0)
+
+
+@pytest.mark.parametrize("n_channels", [1, 9])  # the unrolled and the broadcast path
+def test_channels_first_many_channels(n_channels):
+    rng = np.random.default_rng(n_channels)
+    kd, ks = rng.uniform(0, 0.5, n_channels), rng.uniform(0, 0.5, n_channels)
+    model = bf.CookTorrance(kd, ks, 0.3, rng.uniform(1.1, 5.0, n_channels))
+    wi = np.stack([[sph(t, 0) for t in (10, 40, 70)]] * 2)  # leading dims (2, 3)
+    wo = np.stack([[sph(t, 180) for t in (20, 35, 60)]] * 2)
+    first = np.asarray(model.channels_first(wi, wo))
+    assert first.shape == (n_channels, 2, 3)
+    assert_allclose(first, np.moveaxis(np.asarray(model(wi, wo)), -1, 0), rtol=1e-15)
+
+
 # ---------------------------------------------------------------- transformations and dtypes
 
 

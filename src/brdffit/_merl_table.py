@@ -223,6 +223,10 @@ class MerlTable(AbstractBRDF):
         wi, wo = directions(wi, wo)
         return _lookup(self.table, wi, wo)
 
+    def channels_first(self, wi: ArrayLike, wo: ArrayLike) -> Array:
+        """``f(wi, wo)`` with the channel axis first, shape ``(3, ...)``."""
+        return jnp.moveaxis(self(wi, wo), -1, 0)
+
     def _eval(self, g):  # pragma: no cover - __call__ is overridden; lookup needs full vectors
         raise NotImplementedError("MerlTable evaluates in __call__.")
 

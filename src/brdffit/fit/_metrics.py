@@ -76,20 +76,29 @@ def _transform(metric: str, f: Array, cos_i: Array) -> Array:
 
 
 def residual(
-    metric: str, f: ArrayLike, f_ref: ArrayLike, cos_i: ArrayLike, weight: ArrayLike | None = None
+    metric: str,
+    f: ArrayLike,
+    f_ref: ArrayLike,
+    cos_i: ArrayLike,
+    weight: ArrayLike | None = None,
+    *,
+    channel_axis: int = -1,
 ) -> Array:
     """Residuals ``(N, C)`` of model values ``f`` against ``f_ref`` (both ``(N, C)``, sr^-1).
 
     Args:
         metric: one of :data:`METRICS`.
-        f, f_ref: BRDF values without the cosine, ``(N, C)``.
+        f, f_ref: BRDF values without the cosine, ``(N, C)``, or ``(C, N)`` with
+            ``channel_axis=0``.
         cos_i: ``cos theta_i`` per sample, ``(N,)``.
         weight: optional ``(N,)`` factor multiplying every residual of a sample.
+        channel_axis: the channel axis of ``f`` and ``f_ref`` (and of the result).
     """
-    f, f_ref, cos_i = jnp.asarray(f), jnp.asarray(f_ref), jnp.asarray(cos_i)[..., None]
+    cos_i = jnp.expand_dims(jnp.asarray(cos_i), channel_axis)
+    f, f_ref = jnp.asarray(f), jnp.asarray(f_ref)
     r = _transform(metric, f, cos_i) - _transform(metric, f_ref, cos_i)
     if weight is not None:
-        r = r * jnp.asarray(weight)[..., None]
+        r = r * jnp.expand_dims(jnp.asarray(weight), channel_axis)
     return r
 
 

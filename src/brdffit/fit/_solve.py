@@ -176,7 +176,9 @@ def _residual_fn(config: SolveConfig):
 
     The residuals are channel-major (row ``c n + k``): with the channels innermost,
     XLA's CPU reductions over them (the trust region's ``||J d + r||^2``) ran 7x
-    slower. The JVP is with respect to ``v`` only: ``args`` (the data and the fixed
+    slower. The model is evaluated in that layout
+    (:meth:`~brdffit.AbstractBRDF.channels_first`), so that neither the residuals nor
+    their ``A`` tangents are transposed on every step. The JVP is with respect to ``v`` only: ``args`` (the data and the fixed
     parameters) are never differentiated.
     """
     spec = config.spec
@@ -186,9 +188,10 @@ def _residual_fn(config: SolveConfig):
     def channels(v, args):
         fixed, data = args
         model = spec.build(spec.physical(unravel(config, v), fixed))
-        f = model(data["wi"], data["wo"])
-        r = residual(config.metric, f, data["values"], data["wi"][:, 2], data["weight"])
-        return (r / data["scale"]).T  # (C, n)
+        f = model.channels_first(data["wi"], data["wo"])  # (C, n)
+        values = data["values"].T  # loop-invariant: XLA transposes it once per solve
+        cos_i, weight = data["wi"][:, 2], data["weight"]
+        return residual(config.metric, f, values, cos_i, weight, channel_axis=0) / data["scale"]
 
     @jax.custom_jvp
     def fn(v, args):
