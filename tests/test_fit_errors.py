@@ -64,6 +64,22 @@ def test_unknown_names(table, kwargs, match):
         brdffit.fit(table, model, **kwargs)
 
 
+@pytest.mark.parametrize(
+    "kwargs, match",
+    [
+        ({"init": {"m": -0.1}}, r"'m': initial value -0.1 is outside the open range > 0"),
+        ({"init": {"eta": 1.0}}, r"'eta': initial value 1.0 is outside the open range > 1"),
+        ({"init": {"kd": [0.1, 0.0, 0.2]}}, r"'kd': initial value \[0.1 0.  0.2\] .* > 0"),
+        ({"init": {"ks": 1.5}, "coupled": True}, r"'ks': .* 1.5 .* in \(0, 1\)"),
+        ({"init": {"m": np.nan}, "fixed": ("m",)}, r"'m': initial value nan"),  # fixed too
+        ({"init": {"eta": 0.5}, "multistart": 8}, r"'eta': initial value 0.5"),
+    ],
+)
+def test_initial_value_outside_its_range(table, kwargs, match):
+    with pytest.raises(ValueError, match=match):
+        brdffit.fit(table, **kwargs)
+
+
 def test_log_metric_rejects_values_at_or_below_minus_one_over_cos(table):
     v = np.array(table.values)
     cos_i, cos_o = np.asarray(table.wi[:, 2]), np.asarray(table.wo[:, 2])

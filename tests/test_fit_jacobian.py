@@ -24,7 +24,6 @@ from brdffit.fit._solve import (
     channel_index,
     compiled_guess,
     data_scale,
-    ravel_starts,
 )
 
 N_LARGE = 4000  # ~3500 samples in the fit domain: ~10.5k residual rows
@@ -57,7 +56,7 @@ def _linearised(model, kwargs, n=N_SMALL):
     data["scale"] = data_scale(config.metric, data)
     guessed = jax.device_get(compiled_guess(config.spec, False)(data))
     y0s, fixed = start_points(problem, guessed)
-    v = ravel_starts(config, y0s)[0] + 0.05  # away from the guess, nothing special
+    v = jnp.asarray(y0s[0]) + 0.05  # away from the guess, nothing special
     return config, _residual_fn(config), v, (fixed, data)
 
 

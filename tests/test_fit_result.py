@@ -92,6 +92,27 @@ def test_result_reports_rmse_both_units(result):
     assert "±" in result.summary()
 
 
+@pytest.mark.parametrize("metric", ["cosine-weighted", "log"])
+def test_rmse_against_numpy(metric):
+    # noisy data, so the RMSE is far from 0; weights, some of them 0 (those samples drop out)
+    base = measure(ngan("blue-acrylic"), noise=0.05, seed=3)
+    weight = np.random.default_rng(0).uniform(0.5, 2.0, len(base))
+    weight[::7] = 0.0
+    table = brdffit.Samples(base.wi, base.wo, base.values, weight=weight)
+    res = brdffit.fit(table, metric=metric, multistart=1)
+    wi, wo, ref = (np.asarray(a, np.float64) for a in (table.wi, table.wo, table.values))
+    keep = (np.minimum(wi[:, 2], wo[:, 2]) >= np.cos(np.radians(80.0))) & (weight > 0)
+    f = np.asarray(res.model(wi, wo), np.float64)[keep]
+    ci, w, ref = wi[keep, 2:3], weight[keep, None], ref[keep]
+    assert_allclose(res.rmse, np.sqrt(np.mean((f - ref) ** 2, axis=0)), rtol=1e-10)
+    if metric == "log":
+        r = (np.log1p(f * ci) - np.log1p(ref * ci)) * w
+    else:
+        r = (f - ref) * ci * w
+    assert_allclose(res.rmse_metric, np.sqrt(np.mean(r**2, axis=0)), rtol=1e-10)
+    assert res.n_samples == int(keep.sum())
+
+
 @pytest.mark.parametrize("workers", [1, 2])
 def test_fit_many_agrees_with_fit(table, workers):
     others = [measure(ngan("alumina-oxide")), measure(ngan("black-soft-plastic"))]

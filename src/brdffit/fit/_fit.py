@@ -32,7 +32,7 @@ from ._metrics import check_metric
 from ._parameters import ModelSpec, model_options, model_values
 from ._result import FitResult
 from ._solve import SolveConfig, check_solver, compiled_guess, compiled_solve, to_host
-from ._transform import to_unconstrained
+from ._transform import OutOfRange, to_unconstrained_columns
 
 _COVARIANCES = ("sandwich", "classic")
 
@@ -241,30 +241,41 @@ def prepare(
     )
 
 
-def start_points(problem: Problem, guessed: dict) -> tuple[dict, dict]:
-    """Unconstrained ``(y0s, fixed)``: the multistarts of the free and the fixed values."""
-    spec = problem.config.spec
+def _unconstrained(spec, names: list, x, phys: dict) -> np.ndarray:
+    """``to_unconstrained_columns`` of ``x`` (columns named ``names``), with an error that
+    names the parameter and the value given."""
+    try:
+        return to_unconstrained_columns(tuple(spec.param(n).kind for n in names), x)
+    except OutOfRange as err:
+        name = names[err.column]
+        raise ValueError(
+            f"`fit(init=...)`: {name!r}: initial value {phys[name]} is outside the open "
+            f"range {spec.param(name).constraint}"
+        ) from None
+
+
+def start_points(problem: Problem, guessed: dict) -> tuple[np.ndarray, dict]:
+    """Unconstrained ``(y0s, fixed)``: the ``(S, p)`` multistarts of the free coordinates,
+    flat in ``config.free`` order (the solver iterates on one flat vector), and the
+    fixed values (in physical units: they are held exactly)."""
+    spec, free = problem.config.spec, problem.config.free
     phys = {}
     for name in spec.fitted_names:
         value = problem.init.get(name, guessed.get(name))
-        phys[name] = np.broadcast_to(np.asarray(value, np.float64), spec.shape(name)).copy()
-    points = starts(spec, phys, problem.multistart)
-    y0s, fixed = {}, {}
-    for name in spec.fitted_names:
-        kind = spec.param(name).kind
-        try:
-            # the starting value itself first: its range error names the value given
-            u = to_unconstrained(kind, phys[name])
-            if name in problem.fixed:
-                fixed[name] = phys[name].astype(problem.dtype)  # held exactly, in physical units
-            elif len(points) == 1:
-                y0s[name] = u[None].astype(problem.dtype)
-            else:
-                values = np.stack([p[name] for p in points])  # (S, ...): one call for all
-                y0s[name] = to_unconstrained(kind, values).astype(problem.dtype)
-        except ValueError as err:
-            raise ValueError(f"`fit(init=...)`: {name!r}: {err}") from None
-    return y0s, fixed
+        phys[name] = np.broadcast_to(np.asarray(value, np.float64), spec.shape(name))
+    # the starting values themselves first (fixed ones too), so that a range error names
+    # the value given; then the perturbed starts, all in one call
+    names = [n for n in spec.fitted_names for _ in range(phys[n].size)]
+    x = np.concatenate([phys[n].ravel() for n in spec.fitted_names])
+    u = _unconstrained(spec, names, x, phys)
+    if problem.multistart == 1:
+        y0s = u[[n in free for n in names]][None]
+    else:
+        points = starts(spec, phys, problem.multistart)
+        columns = [np.stack([p[n] for p in points]).reshape(len(points), -1) for n in free]
+        y0s = _unconstrained(spec, [n for n in names if n in free], np.hstack(columns), phys)
+    fixed = {n: phys[n].astype(problem.dtype) for n in problem.fixed}
+    return y0s.astype(problem.dtype), fixed
 
 
 def _message(result, converged) -> str:

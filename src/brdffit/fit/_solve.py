@@ -139,12 +139,6 @@ def unravel(config: SolveConfig, v) -> dict:
     return out
 
 
-def ravel_starts(config: SolveConfig, y0s: dict):
-    """The ``(S, p)`` flat vectors of the starts ``y0s`` (a dict of ``(S, ...)`` arrays)."""
-    n_starts = jnp.shape(y0s[config.free[0]])[0]
-    return jnp.concatenate([jnp.reshape(y0s[n], (n_starts, -1)) for n in config.free], axis=1)
-
-
 def channel_index(config: SolveConfig) -> tuple[tuple[int, ...], ...]:
     """``index[a][c]``: the flat coordinate of free parameter ``a`` that channel ``c`` uses.
 
@@ -178,8 +172,8 @@ def _residual_fn(config: SolveConfig):
     XLA's CPU reductions over them (the trust region's ``||J d + r||^2``) ran 7x
     slower. The model is evaluated in that layout
     (:meth:`~brdffit.AbstractBRDF.channels_first`), so that neither the residuals nor
-    their ``A`` tangents are transposed on every step. The JVP is with respect to ``v`` only: ``args`` (the data and the fixed
-    parameters) are never differentiated.
+    their ``A`` tangents are transposed on every step. The JVP is with respect to ``v``
+    only: ``args`` (the data and the fixed parameters) are never differentiated.
     """
     spec = config.spec
     index = channel_index(config)  # (A, C)
@@ -248,12 +242,11 @@ def _final_info(config: SolveConfig, carry: dict, fixed: dict, data: dict):
     return tuple(jnp.where(ran, a, jnp.nan) for a in (info.residual, jtj, meat))
 
 
-def _explore(config: SolveConfig, y0s: dict, fixed: dict, data: dict):
+def _explore(config: SolveConfig, y0s, fixed: dict, data: dict):
     """Phase 1 of :func:`_solve_one`: ``(y_best, steps0, costs or None, best)``.
 
-    ``y0s`` holds the starts by name (leading axis S); ``y_best`` is a flat vector.
+    ``y0s`` holds the ``(S, p)`` flat starts; ``y_best`` is one of them, after its steps.
     """
-    y0s = ravel_starts(config, y0s)
     n_starts = y0s.shape[0]
     explore = min(config.explore_steps, config.max_steps)
     if n_starts > 1 and explore > 0:
@@ -266,8 +259,8 @@ def _explore(config: SolveConfig, y0s: dict, fixed: dict, data: dict):
     return y0s[0], jnp.asarray(0), None, jnp.asarray(0)
 
 
-def _solve_one(config: SolveConfig, y0s: dict, fixed: dict, data: dict) -> dict:
-    """Solve one table from the starts ``y0s`` (leading axis S); keep the best.
+def _solve_one(config: SolveConfig, y0s, fixed: dict, data: dict) -> dict:
+    """Solve one table from the ``(S, p)`` flat starts ``y0s``; keep the best.
 
     Two phases in one compiled program: all S starts take up to
     ``config.explore_steps`` solver steps together (vmapped); the start with the
@@ -295,14 +288,14 @@ def _summary(config, y, info, fixed, data, result, steps, cost, costs, best) -> 
     n_res = jnp.sum(data["weight"] > 0) * data["values"].shape[1]
     cov_s, cov_c = covariances(*info, jax.jacfwd(phys_flat)(y), n_res)
 
-    # fit quality, per channel, over samples with non-zero weight
-    model = config.spec.build(phys)
-    f = model(data["wi"], data["wo"])
-    used = (data["weight"] > 0)[:, None]
+    # fit quality, per channel, over samples with non-zero weight; in the metric's units
+    # from the solver's residuals at y (scaled, weighted, zero where the weight is)
+    f = config.spec.build(phys).channels_first(data["wi"], data["wo"])  # (C, n)
+    used = data["weight"] > 0
     count = jnp.maximum(jnp.sum(used), 1)
-    rmse = jnp.sqrt(jnp.sum(jnp.where(used, (f - data["values"]) ** 2, 0.0), 0) / count)
-    res = residual(config.metric, f, data["values"], data["wi"][:, 2], data["weight"])
-    rmse_metric = jnp.sqrt(jnp.sum(jnp.where(used, res * res, 0.0), 0) / count)
+    rmse = jnp.sqrt(jnp.sum(jnp.where(used, (f - data["values"].T) ** 2, 0.0), 1) / count)
+    r = info[0].reshape(f.shape)
+    rmse_metric = jnp.sqrt(jnp.sum(r * r, 1) / count) * data["scale"]
     return {
         "phys": phys,
         "stderr_sandwich": unravel_phys(jnp.sqrt(jnp.abs(jnp.diag(cov_s)))),
@@ -456,7 +449,7 @@ def _final_result(carry: dict):
     )
 
 
-def _begin_one(config: SolveConfig, y0s: dict, fixed: dict, data: dict) -> dict:
+def _begin_one(config: SolveConfig, y0s, fixed: dict, data: dict) -> dict:
     """Phase 1 (all starts explore) and the solver state of phase 2 at the best start."""
     y_best, steps0, costs, best = _explore(config, y0s, fixed, data)
     carry = {

@@ -56,23 +56,32 @@ def to_physical(kind: str, u: ArrayLike) -> Array:
     raise ValueError(f"unknown transform kind {kind!r}; expected one of {_KINDS}")
 
 
-def to_unconstrained(kind: str, x: ArrayLike) -> np.ndarray:
-    """Inverse of :func:`to_physical`, on the host; ``x`` must lie strictly inside its range."""
+class OutOfRange(ValueError):
+    """A value outside its open range; ``column`` is the first offending column."""
+
+    def __init__(self, column: int):
+        super().__init__(f"column {column} is outside its open range")
+        self.column = column
+
+
+def to_unconstrained_columns(kinds: tuple[str, ...], x: ArrayLike) -> np.ndarray:
+    """The inverse of :func:`to_physical` on the host, for every column of ``x``.
+
+    ``x`` is ``(..., p)``, column ``j`` of kind ``kinds[j]``, and must lie strictly inside
+    its range. The map is ``log(x - lo) - [unit] log(1 - x)``, with ``lo = 1`` for
+    ``"above_one"`` and 0 otherwise, in one pass over every column: a fit converts all its
+    starting values in one call (a call per parameter took 8 us each). Raises
+    :class:`OutOfRange` naming the first column outside its range.
+    """
+    unknown = set(kinds) - set(_KINDS)
+    if unknown:
+        raise ValueError(f"unknown transform kind {unknown.pop()!r}; expected one of {_KINDS}")
     x = np.asarray(x, np.float64)
-    if kind == "positive":
-        bad = ~(x > 0)
-        out = np.log(np.where(bad, 1.0, x))
-    elif kind == "above_one":
-        bad = ~(x > 1)
-        out = np.log(np.where(bad, 2.0, x) - 1.0)
-    elif kind == "unit":
-        bad = ~((x > 0) & (x < 1))
-        xs = np.where(bad, 0.5, x)
-        out = np.log(xs) - np.log1p(-xs)
-    else:
-        raise ValueError(f"unknown transform kind {kind!r}; expected one of {_KINDS}")
-    if np.any(bad) or not np.all(np.isfinite(x)):
-        raise ValueError(
-            f"initial value {x} is outside the open range {ParamSpec('', False, kind).constraint}"
-        )
-    return out
+    lo = np.array([1.0 if k == "above_one" else 0.0 for k in kinds])
+    unit = np.array([k == "unit" for k in kinds])
+    ok = (x > lo) & ~(unit & (x >= 1.0)) & np.isfinite(x)
+    if not ok.all():
+        raise OutOfRange(int(np.argwhere(~ok)[0, -1]))
+    if unit.any():
+        return np.log(x - lo) - np.where(unit, np.log1p(-np.where(unit, x, 0.0)), 0.0)
+    return np.log(x - lo)
