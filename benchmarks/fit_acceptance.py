@@ -36,6 +36,9 @@ os.environ.setdefault(
 import jax  # noqa: E402
 
 jax.config.update("jax_enable_x64", True)
+# CPU computations inline, as the CLI runs them (brdffit.cli.configure_jax): each fit
+# waits for its result at once, and the hand-over to XLA's thread cost about 0.1 ms
+jax.config.update("jax_cpu_enable_async_dispatch", False)
 
 import numpy as np  # noqa: E402
 
@@ -84,7 +87,8 @@ def main() -> int:
 
     lines += [
         f"Machine: `os.cpu_count()` = {os.cpu_count()} (shared with other jobs), "
-        f"jax {jax.__version__}, float64, CPU, XLA_FLAGS=`{os.environ.get('XLA_FLAGS', '')}`.",
+        f"jax {jax.__version__}, float64, CPU, XLA_FLAGS=`{os.environ.get('XLA_FLAGS', '')}`, "
+        "`jax_cpu_enable_async_dispatch=False`.",
         f"Data: {len(names)} Ngan 2005 materials, Schlick Fresnel for synthesis and fit, "
         f"`data_synth.half_vector_dense({args.n}, seed=0)`; "
         f"{clean[0].values.shape[0]} samples, of which those with theta_i, theta_o <= 80° "

@@ -39,6 +39,9 @@ os.environ.setdefault(
 import jax  # noqa: E402
 
 jax.config.update("jax_enable_x64", True)
+# CPU computations inline, as the CLI runs them (brdffit.cli.configure_jax): each fit
+# waits for its result at once, and the hand-over to XLA's thread cost about 0.1 ms
+jax.config.update("jax_cpu_enable_async_dispatch", False)
 
 import numpy as np  # noqa: E402
 import scipy.optimize  # noqa: E402
@@ -242,7 +245,8 @@ def main() -> int:
         "",
         f"Machine: `os.cpu_count()` = {os.cpu_count()} (shared with other jobs, so timings "
         f"are noisy; best of 30 or {reps}), jax {jax.__version__}, scipy {scipy.__version__}, "
-        "float64, CPU, XLA_FLAGS=" + os.environ.get("XLA_FLAGS", "") + ".",
+        "float64, CPU, XLA_FLAGS=" + os.environ.get("XLA_FLAGS", "") + ", "
+        "jax_cpu_enable_async_dispatch=False.",
         "",
         (__doc__ or "").split("\n\n", 1)[1].strip(),
         "",

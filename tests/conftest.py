@@ -12,3 +12,5 @@ os.environ.setdefault(
 import jax  # noqa: E402
 
 jax.config.update("jax_enable_x64", True)
+# computations inline, as the CLI runs them (brdffit.cli.configure_jax)
+jax.config.update("jax_cpu_enable_async_dispatch", False)

@@ -27,6 +27,30 @@ def _cache_dir() -> str:
     return os.path.join(base, "brdffit", "jax")
 
 
+#: One XLA thread unless the user sets XLA_FLAGS: for fits of 1e3-1e5 samples the thread
+#: pool's per-op barriers cost more than they save, badly so on shared machines.
+XLA_FLAGS = "--xla_cpu_multi_thread_eigen=false intra_op_parallelism_threads=1"
+
+
+def configure_jax() -> str:
+    """Set JAX up for the CLI, before its backend starts; returns the compilation cache dir.
+
+    - One XLA thread (:data:`XLA_FLAGS`) unless ``XLA_FLAGS`` is set.
+    - CPU computations run inline in the calling thread, not dispatched asynchronously:
+      every command waits for its results at once, and the hand-over to XLA's thread
+      cost about 0.1 ms per fit (measured on the speed benchmark's 1e3-sample fit: 1.02-
+      1.17 against 1.06-1.28 ms, best of 30, in alternating runs); ``fit_many``'s two
+      worker threads still run at once (32 tables of 2e3 samples: 0.41 against 0.50 s).
+    - JAX's persistent compilation cache in the user cache directory
+      (:func:`enable_compilation_cache`).
+    """
+    os.environ.setdefault("XLA_FLAGS", XLA_FLAGS)
+    import jax
+
+    jax.config.update("jax_cpu_enable_async_dispatch", False)
+    return enable_compilation_cache()
+
+
 def enable_compilation_cache() -> str:
     """Turn on JAX's persistent compilation cache in the user cache directory.
 
@@ -76,7 +100,7 @@ def main(argv: list[str] | None = None) -> int:
     if args.command is None:
         parser.print_help()
         return 2
-    enable_compilation_cache()
+    configure_jax()
     try:
         return int(args._run(args) or 0)
     except KeyboardInterrupt:

@@ -43,10 +43,7 @@ def _step(msg: str) -> float:
 
 
 def run(args) -> int:
-    from ._fit import _XLA_FLAGS
-
-    os.environ.setdefault("XLA_FLAGS", _XLA_FLAGS)  # one XLA thread: see `brdffit fit --help`
-    import jax
+    import jax  # set up by brdffit.cli.configure_jax (one XLA thread, inline dispatch)
     import numpy as np
 
     jax.config.update("jax_enable_x64", True)  # fits in float64; renders stay float32

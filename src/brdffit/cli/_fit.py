@@ -118,14 +118,8 @@ def _summary_csv(paths, results) -> str:
     return buf.getvalue()
 
 
-#: One XLA thread unless the user sets XLA_FLAGS: for fits of 1e3-1e5 samples the thread
-#: pool's per-op barriers cost more than they save, badly so on shared machines.
-_XLA_FLAGS = "--xla_cpu_multi_thread_eigen=false intra_op_parallelism_threads=1"
-
-
 def run(args) -> int:
-    os.environ.setdefault("XLA_FLAGS", _XLA_FLAGS)  # read when the backend starts, below
-    import jax
+    import jax  # set up by brdffit.cli.configure_jax (one XLA thread, inline dispatch)
 
     if not args.float32:
         jax.config.update("jax_enable_x64", True)

@@ -17,6 +17,7 @@ cells would otherwise carry most of the squared error and distort the fit.
 
 from __future__ import annotations
 
+import math
 import time
 from dataclasses import dataclass
 
@@ -184,35 +185,36 @@ def prepare(
     if weight is not None and not (np.all(np.isfinite(weight)) and np.all(weight >= 0)):
         raise ValueError("`fit(samples)`: weights must be finite and >= 0.")
 
-    # the fit domain
+    # the fit domain: theta <= max_theta as a cosine bound (the 1e-9° slack keeps a table
+    # on an exact 80° grid line in)
     wi, wo = np.asarray(samples.wi, np.float64), np.asarray(samples.wo, np.float64)
-    # theta <= max_theta as a cosine bound; the 1e-9° slack keeps a table on an exact
-    # 80° grid line in
-    cos_max = max(np.cos(np.radians(float(max_theta) + 1e-9)), 0.0)
+    cos_max = max(math.cos(math.radians(float(max_theta) + 1e-9)), 0.0)
     lowest = np.minimum(wi[:, 2], wo[:, 2])
-    keep = (lowest >= cos_max) & (lowest > 0)
-    if weight is None:
-        weight = np.ones(len(values))
+    keep = (lowest >= cos_max) & (lowest > 0) if cos_max == 0.0 else lowest >= cos_max
     if not keep.all():
         # np.compress: a boolean row index copies (N, 3) arrays 4x slower (3 ms at 1e5)
-        wi, wo, values, weight = (np.compress(keep, a, axis=0) for a in (wi, wo, values, weight))
-    used = weight > 0
-    n_used = int(np.count_nonzero(used))
-    n_free = sum(int(np.prod(spec.shape(n))) for n in free)
+        wi, wo, values = (np.compress(keep, a, axis=0) for a in (wi, wo, values))
+        weight = None if weight is None else np.compress(keep, weight)
+    if weight is None:  # every sample counts
+        n_used = len(values)
+        weight = np.ones(n_used)
+        zero = n_used > 0 and not values.any()
+    else:
+        used = weight > 0
+        n_used = int(np.count_nonzero(used))
+        zero = n_used > 0 and not np.any(values[used] != 0)
+    n_free = sum(math.prod(spec.shape(n)) for n in free)
     if n_used < n_free:
         raise ValueError(
             f"`fit(samples)`: {n_used} valid samples with theta_i, theta_o <= {max_theta:g}° "
             f"(of {len(samples)}), fewer than the {n_free} free parameters."
         )
-    every = bool(used.all())
-    if not (values.any() if every else np.any(values[used] != 0)):
+    if zero:
         raise ValueError(
             "`fit(samples)`: every value in the fit domain is zero; there is nothing to fit."
         )
-    if metric == "log":
-        a = values * wi[:, 2:3]
-        if np.any(a[used] <= -1):
-            raise ValueError("`fit(metric='log')` needs f cos theta_i > -1 for every sample.")
+    if metric == "log" and np.any(values * wi[:, 2:3] * (weight > 0)[:, None] <= -1):
+        raise ValueError("`fit(metric='log')` needs f cos theta_i > -1 for every sample.")
 
     dtype = _resolve_dtype(dtype, values)
     rtol, atol = _tolerances(dtype)

@@ -9,6 +9,7 @@ physical parameters and calls it.
 
 from __future__ import annotations
 
+import math
 from dataclasses import dataclass
 
 import jax.numpy as jnp
@@ -117,7 +118,7 @@ class ModelSpec:
 
     @property
     def n_params(self) -> int:
-        return sum(int(np.prod(self.shape(n))) for n in self.fitted_names)
+        return sum(math.prod(self.shape(n)) for n in self.fitted_names)
 
     @property
     def option_dict(self) -> dict:

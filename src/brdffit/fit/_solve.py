@@ -15,6 +15,7 @@ repeated fits of tables of one size compile once.
 from __future__ import annotations
 
 import functools
+import math
 from dataclasses import dataclass
 
 import equinox as eqx
@@ -119,7 +120,7 @@ def make_solver(config: SolveConfig):
 
 
 def _sizes(config: SolveConfig) -> tuple[int, ...]:
-    return tuple(int(np.prod(config.spec.shape(n))) for n in config.free)
+    return tuple(math.prod(config.spec.shape(n)) for n in config.free)
 
 
 def unravel(config: SolveConfig, v) -> dict:
