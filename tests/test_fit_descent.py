@@ -49,14 +49,21 @@ def test_a_vanishing_step_size_gives_a_zero_step():
     assert np.max(np.abs(np.asarray(step))) < 1e-250
 
 
+def _reduction(jac, r):
+    g = jac.T @ r
+    return 0.5 * g @ np.linalg.solve(jac.T @ jac, g)
+
+
 def test_exhausted_compares_the_gauss_newton_reduction_with_the_cost():
     rng = np.random.default_rng(5)
     jac = rng.normal(size=(50, 4))
     r = rng.normal(size=50)
     descent, state = _queried(jnp.asarray(jac), r)
+    # far from the minimum only a lower bound is kept: 0.5 |g|^2 / trace(J^T J)
     g = jac.T @ r
-    reduction = 0.5 * g @ np.linalg.solve(jac.T @ jac, g)
-    np.testing.assert_allclose(float(state.reduction), reduction, rtol=1e-10)
+    bound = 0.5 * (g @ g) / np.trace(jac.T @ jac)
+    np.testing.assert_allclose(float(state.reduction), bound, rtol=1e-12)
+    assert bound <= _reduction(jac, r) and bound > FTOL * 0.5 * (r @ r)
     assert not bool(descent.exhausted(state))
     # at the linear least-squares solution the residual is orthogonal to J: nothing left
     x = np.linalg.lstsq(jac, r, rcond=None)[0]
@@ -64,6 +71,21 @@ def test_exhausted_compares_the_gauss_newton_reduction_with_the_cost():
     descent, state = _queried(jnp.asarray(jac), r_min)
     assert float(state.reduction) <= FTOL * 0.5 * (r_min @ r_min)
     assert bool(descent.exhausted(state))
+
+
+def test_near_the_threshold_the_reduction_is_exact():
+    # where the bound falls below FTOL * cost but R is above it, R is solved for exactly
+    rng = np.random.default_rng(6)
+    jac = rng.normal(size=(50, 4))
+    r = rng.normal(size=50)
+    r -= jac @ np.linalg.lstsq(jac, r, rcond=None)[0]  # orthogonal to J: R = 0 ...
+    u = jac @ np.ones(4)
+    r += np.sqrt(4 * FTOL * 0.5 * (r @ r)) * u / np.linalg.norm(u)  # ... plus R = 2 FTOL cost
+    g, cost = jac.T @ r, 0.5 * (r @ r)
+    assert 0.5 * (g @ g) / np.trace(jac.T @ jac) <= FTOL * cost < _reduction(jac, r)
+    descent, state = _queried(jnp.asarray(jac), r)
+    np.testing.assert_allclose(float(state.reduction), _reduction(jac, r), rtol=1e-6)
+    assert not bool(descent.exhausted(state))
 
 
 def test_a_singular_normal_matrix_never_counts_as_exhausted():

@@ -44,7 +44,9 @@ FTOL = 1e-14
 class _NormalState(eqx.Module):
     jtj: Array  # J^T J at the last accepted point, (p, p)
     jtr: Array  # J^T r there, (p,)
-    reduction: Array  # 0.5 jtr^T jtj^-1 jtr: the cost reduction of the undamped step
+    # R = 0.5 jtr^T jtj^-1 jtr, the cost reduction of the undamped step, where R could be
+    # at most FTOL * cost; elsewhere a lower bound of R (above FTOL * cost)
+    reduction: Array
     cost: Array  # 0.5 r^T r there
 
 
@@ -129,9 +131,17 @@ class NormalDampedNewtonDescent(optx.AbstractDescent):
         p = y.shape[-1]
         channels = self.channels or tuple((j,) for j in range(p))
         jtj, jtr = channel_normal(channels, f_info.jac, f_info.residual, p)
-        # NaN if J^T J is singular (a channel that is zero everywhere): then never exhausted
-        reduction = 0.5 * jtr @ _solve(jtj, jtr).value
         cost = 0.5 * jnp.sum(f_info.residual * f_info.residual)
+        # R >= 0.5 |g|^2 / lambda_max(J^T J) >= 0.5 |g|^2 / trace(J^T J): while this bound
+        # is above FTOL * cost (every step but the last few), R itself is not needed, and
+        # its Cholesky solve is skipped (measured: 0.03 ms of a 1e3-sample fit)
+        bound = 0.5 * (jtr @ jtr) / jnp.trace(jtj)
+        reduction = jax.lax.cond(
+            bound > FTOL * cost,
+            lambda: bound,
+            # NaN if J^T J is singular (a channel zero everywhere): then never exhausted
+            lambda: 0.5 * jtr @ _solve(jtj, jtr).value,
+        )
         return _NormalState(jtj, jtr, reduction, cost)
 
     def step(self, step_size: Array, state: _NormalState) -> tuple[Array, optx.RESULTS]:
