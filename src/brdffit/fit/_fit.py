@@ -287,26 +287,35 @@ def _message(result, converged) -> str:
 
 
 def make_result(problem: Problem, out: dict, seconds: float) -> FitResult:
-    """A :class:`FitResult` from the (host) outputs of one compiled solve."""
+    """A :class:`FitResult` from the (host) outputs of one compiled solve (see
+    :func:`~brdffit.fit._solve._summary` for their layout)."""
     from .. import __version__
 
     spec = problem.config.spec
-    converged = bool(out["converged"])
-    message = _message(out["result"], converged)
-    params = {n: np.asarray(out["phys"][n], np.float64) for n in spec.reported_names}
-    sandwich = {n: np.asarray(out["stderr_sandwich"][n], np.float64) for n in params}
-    classic = {n: np.asarray(out["stderr_classic"][n], np.float64) for n in params}
+    values = np.asarray(out["values"], np.float64)  # (3, q): params, sandwich, classic
+    rows = ({}, {}, {})
+    at = 0
+    for name in spec.reported_names:
+        shape = spec.shape(name)
+        size = math.prod(shape)
+        for row, part in zip(rows, values[:, at : at + size], strict=True):
+            row[name] = part.reshape(shape)
+        at += size
+    params, sandwich, classic = rows
+    converged, steps, _ = (int(v) for v in out["status"])
+    costs = np.asarray(out["costs"], np.float64)
+    rmse = np.asarray(out["rmse"], np.float64)
     options = {**spec.option_dict, "coupled": spec.coupled}
     return FitResult(
         model_name=spec.name,
         params=params,
         stderr=sandwich if problem.covariance == "sandwich" else classic,
-        rmse=np.asarray(out["rmse"], np.float64),
-        rmse_metric=np.asarray(out["rmse_metric"], np.float64),
+        rmse=rmse[0],
+        rmse_metric=rmse[1],
         metric=problem.metric,
-        converged=converged,
-        message=message,
-        iterations=int(out["steps"]),
+        converged=bool(converged),
+        message=_message(out["result"], converged),
+        iterations=steps,
         n_samples=problem.n_samples,
         seconds=float(seconds),
         max_theta=problem.max_theta,
@@ -315,8 +324,8 @@ def make_result(problem: Problem, out: dict, seconds: float) -> FitResult:
         covariance=problem.covariance,
         stderr_sandwich=sandwich,
         stderr_classic=classic,
-        cost=float(out["cost"]),
-        start_costs=np.asarray(out["costs"], np.float64),
+        cost=float(costs[0]),
+        start_costs=costs[1:],
         channels=problem.channels,
         brdffit_version=__version__,
     )

@@ -24,7 +24,6 @@ import jax.numpy as jnp
 import lineax as lx
 import numpy as np
 import optimistix as optx
-from jax.flatten_util import ravel_pytree
 
 from ._descent import NormalDampedNewtonDescent, channel_normal, indicators
 from ._init import guess
@@ -276,41 +275,56 @@ def _solve_one(config: SolveConfig, y0s, fixed: dict, data: dict) -> dict:
     return _summary(config, y, info, fixed, data, result, steps0 + steps1, cost, costs, best)
 
 
+def flat_reported(spec: ModelSpec, params: dict):
+    """The reported parameters (``spec.reported_names``, in that order) as one flat vector."""
+    return jnp.concatenate([jnp.ravel(params[n]) for n in spec.reported_names])
+
+
 def _summary(config, y, info, fixed, data, result, steps, cost, costs, best) -> dict:
     """The outputs of a solve that ended at ``y``, with ``info = (r, J^T J,
-    J^T diag(r^2) J)`` there (see :func:`_final_info`): covariances, fit quality, costs."""
+    J^T diag(r^2) J)`` there (see :func:`_final_info`): covariances, fit quality, costs.
 
-    # covariance in unconstrained coordinates, mapped to physical units
+    They are packed into five arrays, not one per quantity: each output buffer costs a
+    call about 2-3 us to create and read back (measured at 1e3 samples: 20 outputs took
+    0.04-0.05 ms longer than one). ``"values"`` holds the reported parameters, their
+    sandwich and their classic standard errors as rows (``flat_reported`` order);
+    ``"rmse"`` the RMSE in sr^-1 and in the metric's units; ``"costs"`` the final cost,
+    then the cost of each start after the exploration; ``"status"`` whether the solve
+    converged, its steps and the best start; ``"result"`` the optimistix result.
+    """
+    spec = config.spec
+
     def phys_flat(v):
-        return ravel_pytree(config.spec.physical(unravel(config, v), fixed))[0]
+        return flat_reported(spec, spec.physical(unravel(config, v), fixed))
 
-    phys = config.spec.physical(unravel(config, y), fixed)
-    _, unravel_phys = ravel_pytree(phys)
+    phys = spec.physical(unravel(config, y), fixed)
     n_res = jnp.sum(data["weight"] > 0) * data["values"].shape[1]
     cov_s, cov_c = covariances(*info, jax.jacfwd(phys_flat)(y), n_res)
+    values = jnp.stack(
+        [
+            flat_reported(spec, phys),
+            jnp.sqrt(jnp.abs(jnp.diag(cov_s))),
+            jnp.sqrt(jnp.abs(jnp.diag(cov_c))),
+        ]
+    )
 
     # fit quality, per channel, over samples with non-zero weight; in the metric's units
     # from the solver's residuals at y (scaled, weighted, zero where the weight is)
-    f = config.spec.build(phys).channels_first(data["wi"], data["wo"])  # (C, n)
+    f = spec.build(phys).channels_first(data["wi"], data["wo"])  # (C, n)
     used = data["weight"] > 0
     count = jnp.maximum(jnp.sum(used), 1)
     rmse = jnp.sqrt(jnp.sum(jnp.where(used, (f - data["values"].T) ** 2, 0.0), 1) / count)
     r = info[0].reshape(f.shape)
     rmse_metric = jnp.sqrt(jnp.sum(r * r, 1) / count) * data["scale"]
+    # compared here, in the compiled program: on the host each comparison with an
+    # optimistix RESULTS item is an eager JAX operation (0.3 ms)
+    converged = result == optx.RESULTS.successful
     return {
-        "phys": phys,
-        "stderr_sandwich": unravel_phys(jnp.sqrt(jnp.abs(jnp.diag(cov_s)))),
-        "stderr_classic": unravel_phys(jnp.sqrt(jnp.abs(jnp.diag(cov_c)))),
+        "values": values,
+        "rmse": jnp.stack([rmse, rmse_metric]),
+        "costs": jnp.concatenate([cost[None], costs]) * data["scale"] ** 2,
+        "status": jnp.stack([converged.astype(jnp.int32), steps, best]).astype(jnp.int32),
         "result": result,
-        # compared here, in the compiled program: on the host each comparison with an
-        # optimistix RESULTS item is an eager JAX operation (0.3 ms)
-        "converged": result == optx.RESULTS.successful,
-        "steps": steps,
-        "cost": cost * data["scale"] ** 2,
-        "costs": costs * data["scale"] ** 2,
-        "best": best,
-        "rmse": rmse,
-        "rmse_metric": rmse_metric,
     }
 
 
