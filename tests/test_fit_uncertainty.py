@@ -4,9 +4,10 @@ import numpy as np
 from _fit_cases import measure, ngan
 
 import brdffit
+import data_synth
 
 
-def _numeric_stderr(res, table):
+def _numeric_stderr(res, table, **options):
     """Sandwich and classic stderr from a numpy central-difference Jacobian in physical units.
 
     The residual is the cosine-weighted one, (f - f_ref) cos theta_i, over the fit domain.
@@ -21,16 +22,18 @@ def _numeric_stderr(res, table):
     def resid(x):
         parts = np.split(x, np.cumsum(sizes)[:-1])
         p = {n: (v if s > 1 else v[0]) for n, v, s in zip(names, parts, sizes, strict=True)}
-        f = np.asarray(brdffit.CookTorrance(**p)(wi, wo))
+        f = np.asarray(brdffit.CookTorrance(**p, **options)(wi, wo))
         return ((f - ref) * wi[:, 2:3]).reshape(-1)
 
     r = resid(x0)
     jac = np.empty((r.size, x0.size))
     for k in range(x0.size):
-        h = 1e-6 * abs(x0[k])
-        e = np.zeros_like(x0)
-        e[k] = h
-        jac[:, k] = (resid(x0 + e) - resid(x0 - e)) / (2 * h)
+        # central differences; one-sided at a bound 0, with a step that still moves f
+        h = 1e-6 * max(abs(x0[k]), 1e-3)
+        lo, hi = x0.copy(), x0.copy()
+        lo[k] = x0[k] - h if x0[k] > h else x0[k]
+        hi[k] = x0[k] + h
+        jac[:, k] = (resid(hi) - resid(lo)) / (hi[k] - lo[k])
     bread = np.linalg.inv(jac.T @ jac)
     sandwich = bread @ (jac.T * r**2) @ jac @ bread
     classic = bread * (r @ r) / (r.size - x0.size)
@@ -50,6 +53,23 @@ def test_stderr_matches_finite_differences():
     np.testing.assert_allclose(_flat(res.stderr_sandwich, names), sandwich, rtol=1e-3)
     np.testing.assert_allclose(_flat(res.stderr_classic, names), classic, rtol=1e-3)
     np.testing.assert_array_equal(_flat(res.stderr, names), _flat(res.stderr_sandwich, names))
+
+
+def test_a_parameter_at_its_bound_gets_the_standard_error_of_the_data():
+    # black-obsidian's red kd runs to its bound 0 (log kd to -inf), where the Jacobian in
+    # the solver's coordinates, kd df/dkd, vanishes with it: J^T J is then regular but
+    # ill-conditioned by ~1e50. Its Cholesky inverse still gives, through the map to
+    # physical units, the standard error that the data put on kd (a pseudo-inverse
+    # dropped that direction and reported ~1e-40)
+    truth = brdffit.ngan2005(fresnel="schlick")["black-obsidian"]
+    geometry = data_synth.half_vector_dense(4000, seed=0)
+    table = data_synth.synthesize(truth, geometry, noise=0.02, seed=0)
+    res = brdffit.fit(table, multistart=1, model_options={"fresnel": "schlick"})
+    assert res.params["kd"][0] < 1e-20 < 1e-3 < res.params["kd"][1:].min()
+    sandwich, classic, names, _ = _numeric_stderr(res, table, fresnel="schlick")
+    assert 1e-4 < sandwich[0] < 1e-2  # the data's uncertainty on kd, at the bound too
+    np.testing.assert_allclose(_flat(res.stderr_sandwich, names), sandwich, rtol=1e-3)
+    np.testing.assert_allclose(_flat(res.stderr_classic, names), classic, rtol=1e-3)
 
 
 def test_sandwich_covers_the_truth_under_multiplicative_noise():
