@@ -14,9 +14,17 @@ parameter transform (and of derived parameters such as the coupled ``kd``):
 :math:`\Sigma_x = T \Sigma_u T^T`. Measurement noise is roughly proportional to
 the signal and highlights are orders of magnitude brighter than the diffuse
 part, so the constant-variance assumption behind the classic form does not hold
-for BRDF tables; the sandwich form is the default. The inverse is a
-pseudo-inverse where ``J^T J`` is singular: a parameter the data cannot determine
-gets a large standard error instead of a failure.
+for BRDF tables; the sandwich form is the default.
+
+``(J^T J)^{-1}`` comes from a Cholesky factor. A parameter at its bound 0 (a ``kd``
+whose ``log`` runs to ``-inf``) makes ``J^T J`` ill-conditioned, not singular: its
+column ``x df/dx`` vanishes with ``x``, and the factor, unaffected by the scale of a
+coordinate, still gives through ``T`` the standard error the data put on ``x`` itself
+(cayman.brdf's red ``kd`` of 4e-19: 0.0041, beside 0.0044 and 0.0048 for green and
+blue; a pseudo-inverse, which drops such a direction, gave 7e-40). Only where the factor
+fails (a parameter that no residual depends on, such as the ``kd`` of a channel that is
+zero everywhere) is the pseudo-inverse used instead, and that parameter's standard
+error is then 0, not a failure: read it as undetermined.
 """
 
 from __future__ import annotations
@@ -29,10 +37,9 @@ import jax.scipy.linalg as jsl
 def inverse(jtj):
     """``(J^T J)^{-1}`` by Cholesky; the pseudo-inverse where the factor fails (singular).
 
-    A Cholesky factor and two triangular solves of the ``p x p`` matrix took a fifth of
-    the time of ``pinv``'s eigendecomposition (measured on the CPU at ``p = 8``: 5
-    against 26 us), and a regular ``J^T J`` is the rule; a kd at its bound 0 or a dark
-    channel makes it singular, and then the eigendecomposition runs instead.
+    See the module docstring. The factor and two triangular solves of the ``p x p``
+    matrix also take a fifth of the time of ``pinv``'s eigendecomposition (measured on
+    the CPU at ``p = 8``: 5 against 26 us).
     """
     factor = jnp.linalg.cholesky(jtj)
     regular = jnp.all(jnp.isfinite(factor))
