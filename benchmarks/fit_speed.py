@@ -40,7 +40,7 @@ import jax  # noqa: E402
 
 jax.config.update("jax_enable_x64", True)
 # CPU computations inline, as the CLI runs them (brdffit.cli.configure_jax): each fit
-# waits for its result at once, and the hand-over to XLA's thread cost about 0.1 ms
+# waits for its result at once, and the hand-over to XLA's thread cost about 0.06 ms
 jax.config.update("jax_cpu_enable_async_dispatch", False)
 
 import numpy as np  # noqa: E402
