@@ -313,29 +313,40 @@ def test_many_channels_match_single_channel_models(n_channels):
     assert_allclose(evaluate(bf.Lambert(kd), wi, wo), np.tile(kd / math.pi, (3, 1)), rtol=1e-14)
 
 
-@pytest.mark.parametrize("name", list(ZOO))
-def test_channels_first_is_the_transposed_layout(name):
-    wi = np.stack([sph(t, 0) for t in (10, 40, 70, 95)])  # the last one below the horizon
-    wo = np.stack([sph(t, 180) for t in (20, 35, 60, 30)])
-    model = ZOO[name]()
-    f = np.asarray(model(wi, wo))
+@pytest.mark.parametrize("fresnel", ["dielectric", "schlick"])
+def test_channels_first_against_hand_values(fresnel):
+    # (C, N): row c is channel c at every direction pair, against the written-out formula
+    angles = [(30.0, 40.0), (10.0, 75.0), (60.0, 5.0)]
+    wi = np.stack([sph(ti, 180) for ti, _ in angles] + [sph(95, 180)])  # the last one below
+    wo = np.stack([sph(to, 0) for _, to in angles] + [sph(30, 0)])  # the horizon: f = 0
+    model = bf.CookTorrance(RGB_KD, RGB_KS, 0.3, RGB_ETA, fresnel=fresnel)
     first = np.asarray(jax.jit(lambda m, a, b: m.channels_first(a, b))(model, wi, wo))
     assert first.shape == (3, 4)
-    # the same arithmetic laid out channel by channel (compiled apart: FMAs may differ)
-    assert_allclose(first, f.T, rtol=1e-14)
+    for c in range(3):
+        want = [
+            _ct_by_hand(RGB_KD[c], RGB_KS[c], 0.3, RGB_ETA[c], ti, to, fresnel=fresnel)
+            for ti, to in angles
+        ]
+        assert_allclose(first[c, :3], want, rtol=1e-11)
     assert np.all(first[:, 3] == 0.0)
 
 
 @pytest.mark.parametrize("n_channels", [1, 9])  # the unrolled and the broadcast path
-def test_channels_first_many_channels(n_channels):
-    rng = np.random.default_rng(n_channels)
-    kd, ks = rng.uniform(0, 0.5, n_channels), rng.uniform(0, 0.5, n_channels)
-    model = bf.CookTorrance(kd, ks, 0.3, rng.uniform(1.1, 5.0, n_channels))
+def test_channels_first_many_channels_and_leading_dims(n_channels):
+    kd = np.linspace(0.05, 0.5, n_channels)
     wi = np.stack([[sph(t, 0) for t in (10, 40, 70)]] * 2)  # leading dims (2, 3)
     wo = np.stack([[sph(t, 180) for t in (20, 35, 60)]] * 2)
-    first = np.asarray(model.channels_first(wi, wo))
+    first = np.asarray(bf.Lambert(kd).channels_first(wi, wo))
     assert first.shape == (n_channels, 2, 3)
-    assert_allclose(first, np.moveaxis(np.asarray(model(wi, wo)), -1, 0), rtol=1e-15)
+    assert_allclose(first, np.broadcast_to((kd / math.pi)[:, None, None], first.shape), rtol=1e-15)
+    ks, eta = np.linspace(0.1, 0.6, n_channels), np.linspace(1.2, 3.0, n_channels)
+    ct = bf.CookTorrance(kd, ks, 0.3, eta).channels_first(wi[0], wo[0])
+    for c in (0, n_channels - 1):
+        want = [
+            _ct_by_hand(kd[c], ks[c], 0.3, eta[c], ti, to)
+            for ti, to in ((10, 20), (40, 35), (70, 60))
+        ]
+        assert_allclose(np.asarray(ct)[c], want, rtol=1e-11)
 
 
 # ---------------------------------------------------------------- transformations and dtypes
