@@ -28,7 +28,7 @@ import numpy as np
 from jax import Array
 from jax.typing import ArrayLike
 
-#: Transform name -> (forward u -> x, inverse x -> u, human-readable range).
+#: The transform kinds of the table above.
 _KINDS = ("positive", "above_one", "unit")
 
 
