@@ -302,7 +302,7 @@ def make_result(problem: Problem, out: dict, seconds: float) -> FitResult:
             row[name] = part.reshape(shape)
         at += size
     params, sandwich, classic = rows
-    converged, steps, _ = (int(v) for v in out["status"])
+    converged, steps = (int(v) for v in out["status"])
     costs = np.asarray(out["costs"], np.float64)
     rmse = np.asarray(out["rmse"], np.float64)
     options = {**spec.option_dict, "coupled": spec.coupled}

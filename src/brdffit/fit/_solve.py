@@ -243,7 +243,7 @@ def _final_info(config: SolveConfig, carry: dict, fixed: dict, data: dict):
 
 
 def _explore(config: SolveConfig, y0s, fixed: dict, data: dict):
-    """Phase 1 of :func:`_solve_one`: ``(y_best, steps0, costs or None, best)``.
+    """Phase 1 of :func:`_solve_one`: ``(y_best, steps0, costs or None)``.
 
     ``y0s`` holds the ``(S, p)`` flat starts; ``y_best`` is one of them, after its steps.
     """
@@ -255,8 +255,8 @@ def _explore(config: SolveConfig, y0s, fixed: dict, data: dict):
         )(y0s)
         ranked = jnp.where(jnp.isfinite(costs), costs, jnp.inf)
         best = jnp.argmin(ranked)
-        return ys[best], steps0[best], costs, best
-    return y0s[0], jnp.asarray(0), None, jnp.asarray(0)
+        return ys[best], steps0[best], costs
+    return y0s[0], jnp.asarray(0), None
 
 
 def _solve_one(config: SolveConfig, y0s, fixed: dict, data: dict) -> dict:
@@ -268,11 +268,11 @@ def _solve_one(config: SolveConfig, y0s, fixed: dict, data: dict) -> dict:
     keeps the batched work at ``S * explore_steps`` steps instead of
     ``S * max_steps`` while still letting every start compete.
     """
-    y_best, steps0, costs, best = _explore(config, y0s, fixed, data)
+    y_best, steps0, costs = _explore(config, y0s, fixed, data)
     y, result, steps1, cost, info = _solve_from(config, y_best, fixed, data, config.max_steps)
     if costs is None:
         costs = cost[None]
-    return _summary(config, y, info, fixed, data, result, steps0 + steps1, cost, costs, best)
+    return _summary(config, y, info, fixed, data, result, steps0 + steps1, cost, costs)
 
 
 def flat_reported(spec: ModelSpec, params: dict):
@@ -280,7 +280,7 @@ def flat_reported(spec: ModelSpec, params: dict):
     return jnp.concatenate([jnp.ravel(params[n]) for n in spec.reported_names])
 
 
-def _summary(config, y, info, fixed, data, result, steps, cost, costs, best) -> dict:
+def _summary(config, y, info, fixed, data, result, steps, cost, costs) -> dict:
     """The outputs of a solve that ended at ``y``, with ``info = (r, J^T J,
     J^T diag(r^2) J)`` there (see :func:`_final_info`): covariances, fit quality, costs.
 
@@ -290,7 +290,7 @@ def _summary(config, y, info, fixed, data, result, steps, cost, costs, best) -> 
     sandwich and their classic standard errors as rows (``flat_reported`` order);
     ``"rmse"`` the RMSE in sr^-1 and in the metric's units; ``"costs"`` the final cost,
     then the cost of each start after the exploration; ``"status"`` whether the solve
-    converged, its steps and the best start; ``"result"`` the optimistix result.
+    converged and its steps; ``"result"`` the optimistix result.
     """
     spec = config.spec
 
@@ -323,7 +323,7 @@ def _summary(config, y, info, fixed, data, result, steps, cost, costs, best) -> 
         "values": values,
         "rmse": jnp.stack([rmse, rmse_metric]),
         "costs": jnp.concatenate([cost[None], costs]) * data["scale"] ** 2,
-        "status": jnp.stack([converged.astype(jnp.int32), steps, best]).astype(jnp.int32),
+        "status": jnp.stack([converged.astype(jnp.int32), steps]).astype(jnp.int32),
         "result": result,
     }
 
@@ -466,14 +466,13 @@ def _final_result(carry: dict):
 
 def _begin_one(config: SolveConfig, y0s, fixed: dict, data: dict) -> dict:
     """Phase 1 (all starts explore) and the solver state of phase 2 at the best start."""
-    y_best, steps0, costs, best = _explore(config, y0s, fixed, data)
+    y_best, steps0, costs = _explore(config, y0s, fixed, data)
     carry = {
         **_start(config, y_best, fixed, data),
         "steps": jnp.asarray(0),
         "steps0": steps0,
         # (1,) marks "no exploration": the final cost stands in, as in _solve_one
         "costs": jnp.zeros(1, data["values"].dtype) if costs is None else costs,
-        "best": best,
     }
     return {**carry, "done": _done(config, carry)}
 
@@ -493,7 +492,7 @@ def _finish_one(config: SolveConfig, carry: dict, fixed: dict, data: dict) -> di
     costs = carry["costs"] if carry["costs"].shape[0] > 1 else cost[None]
     steps = carry["steps0"] + carry["steps"]
     result = _final_result(carry)
-    return _summary(config, y, info, fixed, data, result, steps, cost, costs, carry["best"])
+    return _summary(config, y, info, fixed, data, result, steps, cost, costs)
 
 
 @functools.cache
