@@ -49,6 +49,7 @@ from .io import (
 from .render import (
     AmbientLight as AmbientLight,
     DirectionalLight as DirectionalLight,
+    Fidelity as Fidelity,
     Mesh as Mesh,
     OrthographicCamera as OrthographicCamera,
     PerspectiveCamera as PerspectiveCamera,
@@ -56,7 +57,10 @@ from .render import (
     Scene as Scene,
     comparison_sheet as comparison_sheet,
     default_scene as default_scene,
+    delta_e00 as delta_e00,
     exact as exact,
+    fidelity as fidelity,
+    fidelity_scene as fidelity_scene,
     flat_shading as flat_shading,
     gouraud_shading as gouraud_shading,
     icosphere as icosphere,

@@ -7,6 +7,12 @@ from ._camera import (
     OrthographicCamera as OrthographicCamera,
     PerspectiveCamera as PerspectiveCamera,
 )
+from ._fidelity import (
+    Fidelity as Fidelity,
+    delta_e00 as delta_e00,
+    fidelity as fidelity,
+    fidelity_scene as fidelity_scene,
+)
 from ._image import (
     comparison_sheet as comparison_sheet,
     read_exr as read_exr,
