@@ -1,4 +1,4 @@
-r"""Analytic BRDF models as ``equinox.Module`` pytrees of their parameters.
+r"""Analytic BRDF models as ``equinox.Module`` pytrees of their declared parameters.
 
 Every model is called as ``model(wi, wo)`` with local-frame unit vectors of
 shape ``(..., 3)`` (normal ``+z``; ``wi`` toward the light, ``wo`` toward the
@@ -8,15 +8,24 @@ below ``cos_floor(dtype)`` (machine epsilon) count as on the horizon, which keep
 ``1/(cos theta_i cos theta_o)`` and its gradient finite in float32 and float64
 (``cos(pi/2)`` evaluates to about 6e-17, not 0, in float64).
 
-Parameters ``kd``, ``ks`` and ``eta`` are scalars or per-channel arrays of shape
-``(C,)``; ``C`` is the broadcast of their shapes (1 when all are scalar). The
-computation runs in the floating dtype of the directions, so float32 inputs
-give float32 results even when JAX's x64 mode is on.
+A model class declares its parameters once, as fields made by
+:func:`~brdffit._parameters.parameter` (name, per channel or shared, constraint,
+default, linearity, guess grid), and its static options as ``eqx.field(static=True)``.
+Everything else (the fitter, the JSON, the CLI, the renderer, ``data_synth``) reads
+those declarations; no other module knows a model by name. A new model is one class:
+subclass :class:`AbstractBRDF`, declare the fields, implement :meth:`AbstractBRDF.evaluate`
+and register it with :func:`brdffit.register_model`.
+
+Per-channel parameters are scalars or ``(C,)`` arrays; ``C`` is the broadcast of
+their shapes (1 when all are scalar). The computation runs in the floating dtype of
+the directions, so float32 inputs give float32 results even with JAX's x64 mode on.
 """
 
 from __future__ import annotations
 
 import abc
+import dataclasses
+import math
 from typing import ClassVar, NamedTuple
 
 import equinox as eqx
@@ -25,8 +34,17 @@ import jax.numpy as jnp
 import numpy as np
 from jax import Array
 from jax.typing import ArrayLike
+from jaxtyping import Float
 
 from ._frame import check_directions
+from ._parameters import (
+    Interval,
+    IorFromF0,
+    Param,
+    declared,
+    parameter,
+)
+from ._registry import register_model
 from ._safe import cos_floor, float_dtype, safe_pow, safe_sqrt
 from ._terms import (
     beckmann_d,
@@ -40,49 +58,6 @@ from ._terms import (
 _INV_PI = 1.0 / np.pi
 
 
-def _param(
-    name: str,
-    value,
-    *,
-    positive: bool = False,
-    nonneg: bool = False,
-    above: float | None = None,
-    scalar: bool = False,
-):
-    """Store a parameter as an array; check its range when it is concrete."""
-    if value is None or isinstance(value, jax.core.Tracer) or type(value) is object:
-        return value
-    if isinstance(value, jax.ShapeDtypeStruct):
-        return value
-    arr = jnp.asarray(value)
-    if scalar and arr.ndim != 0:
-        raise ValueError(f"`{name}` must be a scalar, got shape {arr.shape}.")
-    if arr.ndim > 1:
-        raise ValueError(
-            f"`{name}` must be a scalar or a per-channel vector (C,), got shape {arr.shape}."
-        )
-    try:
-        host = np.asarray(arr)
-    except Exception:  # abstract values inside transformations are not checked
-        return arr
-    if not np.all(np.isfinite(host)):
-        raise ValueError(f"`{name}` must be finite, got {host}.")
-    if positive and np.any(host <= 0):
-        raise ValueError(f"`{name}` must be > 0, got {host}.")
-    if nonneg and np.any(host < 0):
-        raise ValueError(f"`{name}` must be >= 0, got {host}.")
-    if above is not None and np.any(host <= above):
-        raise ValueError(f"`{name}` must be > {above}, got {host}.")
-    return arr
-
-
-def _choice(api: str, name: str, value: str, allowed: tuple[str, ...]) -> str:
-    if value not in allowed:
-        options = " or ".join(repr(a) for a in allowed)
-        raise ValueError(f"`{api}({name}=...)` must be {options}, got {value!r}.")
-    return value
-
-
 def directions(wi: ArrayLike, wo: ArrayLike) -> tuple[Array, Array]:
     """Check that ``wi`` and ``wo`` are ``(..., 3)`` and cast both to their common float dtype.
 
@@ -94,81 +69,198 @@ def directions(wi: ArrayLike, wo: ArrayLike) -> tuple[Array, Array]:
     return jnp.asarray(wi, dtype), jnp.asarray(wo, dtype)
 
 
-class AbstractBRDF(eqx.Module):
-    """Base class: validates directions, applies the horizon mask, fixes the dtype.
+class Geometry(NamedTuple):
+    """Cosines of a direction pair, computed once per call, component-wise.
 
-    Subclasses implement :meth:`_eval` on the per-component cosines (structure
-    of arrays) and return the masked ``f`` of shape ``(..., C)``, built with
-    :func:`_per_channel`.
+    What :meth:`AbstractBRDF.evaluate` receives. ``ci_safe`` and ``co_safe`` are the
+    cosines where the pair is above the horizon and 1 elsewhere, for divisions whose
+    result the horizon mask then discards (the double-where pattern, STYLE §9).
     """
 
-    name: ClassVar[str] = "brdf"
-
-    def __call__(self, wi: ArrayLike, wo: ArrayLike) -> Array:
-        """``f(wi, wo)`` in sr^-1, shape ``(..., C)``, without the cosine factor."""
-        return self._evaluate(wi, wo, -1)
-
-    def channels_first(self, wi: ArrayLike, wo: ArrayLike) -> Array:
-        """``f(wi, wo)`` with the channel axis first, shape ``(C, ...)``.
-
-        The values of ``moveaxis(self(wi, wo), -1, 0)``, computed in that layout: each
-        channel is one contiguous row, with no transpose. This is the layout of the
-        fitter's residuals (one channel after another), in which its forward
-        derivatives ran 10 % faster (measured on the compiled solve of the speed
-        benchmark, 1e3 and 1e4 samples).
-        """
-        return self._evaluate(wi, wo, 0)
-
-    def _evaluate(self, wi: ArrayLike, wo: ArrayLike, channel_axis: int) -> Array:
-        wi, wo = directions(wi, wo)
-        params = jax.tree_util.tree_map(lambda p: jnp.asarray(p, wi.dtype), self)
-        return params._eval(_Geometry.of(wi, wo, channel_axis))
-
-    @abc.abstractmethod
-    def _eval(self, g: _Geometry) -> Array:
-        raise NotImplementedError
-
-
-class _Geometry(NamedTuple):
-    """Cosines of a direction pair, computed once per call, component-wise."""
-
+    wi: Array  # (..., 3) toward the light
+    wo: Array  # (..., 3) toward the viewer
     ci: Array  # cos theta_i = wi.z
     co: Array  # cos theta_o = wo.z
     above: Array  # both cosines above cos_floor (the horizon mask)
-    ci_safe: Array  # ci where above the horizon, else 1
+    ci_safe: Array
     co_safe: Array
     wi_dot_wo: Array
-    hz: Array  # cos theta_h
+    hz: Array  # cos theta_h (0 when wi = -wo or below the horizon)
     hd: Array  # wo.h = cos theta_d
-    channel_axis: int  # where _per_channel puts the channels: -1 (last) or 0 (first)
 
     @staticmethod
-    def of(wi: Array, wo: Array, channel_axis: int = -1) -> _Geometry:
+    def of(wi: Array, wo: Array) -> Geometry:
         ix, iy, iz = wi[..., 0], wi[..., 1], wi[..., 2]
         ox, oy, oz = wo[..., 0], wo[..., 1], wo[..., 2]
         wi_dot_wo = ix * ox + iy * oy + iz * oz
         floor = cos_floor(wi.dtype)
         above = (iz > floor) & (oz > floor)
         # |wi + wo| from the summed components, not from 2 + 2 wi.wo: that form cancels
-        # catastrophically near wi = -wo, which is the grazing mirror configuration
-        # (relative error 2e-3 of f in float32 there). Zero only when wi = -wo.
+        # catastrophically near wi = -wo, the grazing mirror configuration (relative
+        # error 2e-3 of f in float32 there). Zero only when wi = -wo.
         sx, sy, sz = ix + ox, iy + oy, iz + oz
         norm = safe_sqrt(sx * sx + sy * sy + sz * sz)
         ok = above & (norm > 0)
         inv = jnp.where(ok, 1.0 / jnp.where(ok, norm, 1.0), 0.0)
-        hz = sz * inv
-        hd = 0.5 * norm  # wo.h = (1 + wi.wo)/|wi + wo| = |wi + wo|/2 for unit vectors
-        return _Geometry(
+        return Geometry(
+            wi=wi,
+            wo=wo,
             ci=iz,
             co=oz,
             above=above,
             ci_safe=jnp.where(above, iz, 1.0),
             co_safe=jnp.where(above, oz, 1.0),
             wi_dot_wo=wi_dot_wo,
-            hz=hz,
-            hd=hd,
-            channel_axis=channel_axis,
+            hz=sz * inv,
+            hd=0.5 * norm,  # wo.h = (1 + wi.wo)/|wi + wo| = |wi + wo|/2 for unit vectors
         )
+
+
+class AbstractBRDF(eqx.Module):
+    """Base class of analytic models: declared parameters, validation, the horizon mask.
+
+    Subclasses declare their parameters as :func:`~brdffit._parameters.parameter`
+    fields and implement :meth:`evaluate`. Class attributes:
+
+    - ``name``: the registry name (``fit(model=...)``, ``--model``, the JSON);
+    - ``channels_independent``: channel ``c`` of ``f`` depends on a per-channel
+      parameter only through its entry ``c`` (true of every model here). The fitter
+      then forms the Jacobian from one forward product per parameter instead of one
+      per coordinate; a model that does not declare it gets plain ``jax.jacfwd``.
+    """
+
+    name: ClassVar[str] = "brdf"
+    channels_independent: ClassVar[bool] = False
+
+    def __check_init__(self):
+        for p in self.parameters().values():
+            _check_value(type(self).__name__, p, self.get(p.name))
+
+    def __call__(
+        self, wi: Float[ArrayLike, "*batch 3"], wo: Float[ArrayLike, "*batch 3"]
+    ) -> Float[Array, "*batch C"]:
+        """``f(wi, wo)`` in sr^-1, shape ``(..., C)``, without the cosine factor."""
+        wi, wo = directions(wi, wo)
+        model = _cast(self, wi.dtype)
+        g = Geometry.of(wi, wo)
+        f = model.evaluate(g)
+        return jnp.where(g.above[..., None], f, 0.0)
+
+    @abc.abstractmethod
+    def evaluate(self, g: Geometry) -> Array:
+        """``f`` of shape ``(..., C)`` at the pair ``g``, with the parameters already cast to
+        the directions' dtype. Values below the horizon are discarded by the caller, but
+        must stay finite there, gradients included (use ``g.ci_safe``, ``g.co_safe``)."""
+
+    # -- declarations -----------------------------------------------------------------
+    @classmethod
+    def declared(cls) -> tuple[Param, ...]:
+        """The class's parameter declarations, in field order."""
+        return declared(cls)
+
+    def parameters(self) -> dict[str, Param]:
+        """Every parameter of this model by name (a sum of lobes prefixes its lobes')."""
+        return {p.name: p for p in self.declared()}
+
+    def get(self, name: str) -> Array:
+        """The value of parameter ``name`` (the leaf itself, for ``eqx.tree_at``)."""
+        if name not in self.parameters():
+            raise KeyError(f"{type(self).__name__} has no parameter {name!r}")
+        return getattr(self, name)
+
+    def replace(self, **values) -> AbstractBRDF:
+        """A copy with some parameters replaced (jittable: ``eqx.tree_at``, no checks)."""
+        names = list(values)
+        return eqx.tree_at(lambda m: [m.get(n) for n in names], self, [values[n] for n in names])
+
+    def values(self) -> dict[str, np.ndarray]:
+        """The parameter values as float64 numpy arrays, by name."""
+        return {n: np.asarray(self.get(n), np.float64) for n in self.parameters()}
+
+    def options(self) -> dict:
+        """The static options (``eqx.field(static=True)``) by name."""
+        return {
+            f.name: getattr(self, f.name)
+            for f in dataclasses.fields(self)
+            if f.metadata.get("static", False)
+        }
+
+    @property
+    def n_channels(self) -> int:
+        """``C``: the broadcast channel count of the per-channel parameters."""
+        shapes = [np.shape(self.get(n)) for n in self.parameters()]
+        return int(np.broadcast_shapes((1,), *[s for s in shapes if s])[0])
+
+    def guess_grid(self, data) -> dict[str, Array]:
+        """Candidate values of nonlinear parameters for the fit's initial guess (jittable).
+
+        ``data`` holds the fit's ``wi``, ``wo``, ``values`` and ``weight`` arrays. The
+        default is each parameter's declared ``grid``; a model whose good start depends
+        on the data (a highlight width, say) overrides this.
+        """
+        del data
+        return {n: jnp.asarray(p.grid) for n, p in self.parameters().items() if p.grid}
+
+    # -- serialisation --------------------------------------------------------------------
+    def to_dict(self) -> dict:
+        """``{"model": name, "params": {...}, "options": {...}}`` (JSON-ready)."""
+        return {
+            "model": self.name,
+            "params": {n: _json_value(v) for n, v in self.values().items()},
+            "options": {k: _json_value(v) for k, v in self.options().items()},
+        }
+
+    @classmethod
+    def from_dict(cls, d: dict) -> AbstractBRDF:
+        """The model of a :meth:`to_dict` dict (its ``"model"`` key is not checked here)."""
+        params = {k: np.asarray(v, np.float64) for k, v in d.get("params", {}).items()}
+        return cls(**params, **d.get("options", {}))
+
+
+def _json_value(x):
+    if isinstance(x, str | bool | int) and not isinstance(x, np.ndarray):
+        return x
+    arr = np.asarray(x, np.float64)
+    return float(arr) if arr.ndim == 0 else [float(v) for v in arr.ravel()]
+
+
+def _cast(model: AbstractBRDF, dtype) -> AbstractBRDF:
+    """The model with every floating leaf in ``dtype``."""
+
+    def cast(x):
+        if isinstance(x, jax.Array | np.ndarray) and jnp.issubdtype(x.dtype, jnp.floating):
+            return jnp.asarray(x, dtype)
+        return x
+
+    return jax.tree_util.tree_map(cast, model)
+
+
+def _check_value(api: str, p: Param, value) -> None:
+    """Shape and range of a concrete parameter value (tracers are not checked)."""
+    if value is None or isinstance(value, jax.core.Tracer | jax.ShapeDtypeStruct):
+        return
+    if not hasattr(value, "shape") or type(value) is object:
+        return
+    if value.ndim > 1:
+        raise ValueError(
+            f"`{api}({p.name})` must be a scalar or a per-channel vector (C,), "
+            f"got shape {value.shape}."
+        )
+    if value.ndim == 1 and not p.may_be_per_channel:
+        raise ValueError(f"`{api}({p.name})` is shared by the channels: a scalar, got {value}.")
+    try:
+        host = np.asarray(value, np.float64)
+    except Exception:  # abstract values inside transformations are not checked
+        return
+    if not np.all(p.constraint.admits(host)):
+        raise ValueError(f"`{api}({p.name})` must be {p.constraint.describe()}, got {host}.")
+
+
+def _choice(api: str, name: str, value: str, allowed: tuple[str, ...]) -> str:
+    if value not in allowed:
+        options = " or ".join(repr(a) for a in allowed)
+        raise ValueError(f"`{api}({name}=...)` must be {options}, got {value!r}.")
+    return value
 
 
 def _channels(x: Array) -> Array:
@@ -180,30 +272,69 @@ def _channels(x: Array) -> Array:
 _UNROLL_MAX_CHANNELS = 8
 
 
-def _per_channel(g: _Geometry, fn, shared: tuple[Array, ...], *params: Array) -> Array:
-    """``f`` of shape ``(..., C)`` (``(C, ...)`` if ``g.channel_axis`` is 0):
-    ``fn(shared, *params)`` per channel, masked at the horizon.
+def _per_channel(fn, shared: tuple[Array, ...], *params: Array) -> Array:
+    """``f`` of shape ``(..., C)``: ``fn(shared, *params)`` per channel.
 
     ``shared`` holds channel-independent arrays of the geometry's shape (computed
-    once); ``params`` are the per-channel parameters, scalar or ``(C,)``.
-
-    For ``C <= 8`` (RGB) each channel is evaluated on ``(...)``-shaped arrays
-    with scalar parameters and the results are stacked last. XLA then runs
-    every channel as a contiguous, vectorised loop and writes the interleaved
-    ``(N, C)`` output once; broadcasting ``(N, 1)`` against ``(C,)`` instead ran
-    2-4x slower on CPU (benchmarks/eval_throughput.py). More channels (spectral
-    data) use that broadcast form to keep the program small.
+    once); ``params`` are the per-channel parameters, scalar or ``(C,)``. For
+    ``C <= 8`` (RGB) each channel is evaluated on ``(...)``-shaped arrays with scalar
+    parameters and the results are stacked last, so that XLA runs every channel as a
+    contiguous loop; broadcasting ``(N, 1)`` against ``(C,)`` instead ran slower on the
+    CPU (benchmarks/results/eval_throughput.md). More channels (spectral data) use
+    that broadcast form to keep the program small.
     """
     params = [_channels(p) for p in params]
     n_channels = int(np.broadcast_shapes(*(p.shape for p in params))[0])
     if n_channels <= _UNROLL_MAX_CHANNELS:
         params = [jnp.broadcast_to(p, (n_channels,)) for p in params]
         cols = [fn(shared, *(p[c] for p in params)) for c in range(n_channels)]
-        return jnp.stack([jnp.where(g.above, col, 0.0) for col in cols], axis=g.channel_axis)
-    f = jnp.where(g.above[..., None], fn(tuple(x[..., None] for x in shared), *params), 0.0)
-    return f if g.channel_axis == -1 else jnp.moveaxis(f, -1, 0)
+        return jnp.stack(cols, axis=-1)
+    return fn(tuple(x[..., None] for x in shared), *params)
 
 
+# -- shared declarations ------------------------------------------------------------------
+
+#: Roughness floor of the microfacet models: pbrt-v4 renders ``alpha < 1e-3`` as a mirror,
+#: so a fitted lobe narrower than that means nothing in a renderer.
+M_FLOOR = 1e-3
+#: The largest specular weight ``ks``: Ngan et al.'s specular albedo at most 1 is
+#: ``ks <= 4/pi`` in this package's form (REFERENCE §2; it admits all 86 published fits).
+KS_MAX = 4.0 / np.pi
+#: Normal-incidence reflectance grid of the guess (eta = eta_from_f0 of each).
+_F0_GRID = (0.002, 0.005, 0.01, 0.02, 0.035, 0.05, 0.08, 0.13, 0.2, 0.35, 0.55, 0.75, 0.9, 0.97)
+
+
+def _eta_grid() -> tuple[float, ...]:
+    return tuple((1.0 + math.sqrt(f)) / (1.0 - math.sqrt(f)) for f in _F0_GRID)
+
+
+def _kd():
+    return parameter(
+        per_channel=True,
+        constraint=Interval(0.0, 1.0),
+        default=0.5,
+        linear=True,
+        doc="diffuse albedo",
+    )
+
+
+def _ks(hi: float, default: float, doc: str):
+    return parameter(
+        per_channel=True, constraint=Interval(0.0, hi), default=default, linear=True, doc=doc
+    )
+
+
+def _shininess():
+    return parameter(
+        per_channel=False,
+        constraint=Interval(0.0, 1e6),
+        default=50.0,
+        grid=tuple(float(x) for x in np.geomspace(1.0, 3e4, 16)),
+        doc="lobe exponent n",
+    )
+
+
+@register_model
 class Lambert(AbstractBRDF):
     r"""Ideal diffuse reflector, ``f = kd / pi``.
 
@@ -211,18 +342,12 @@ class Lambert(AbstractBRDF):
         kd: diffuse albedo in ``[0, 1]``, scalar or per channel ``(C,)``.
     """
 
-    kd: Array
+    kd: Array = _kd()
     name: ClassVar[str] = "lambert"
+    channels_independent: ClassVar[bool] = True
 
-    def __init__(self, kd: ArrayLike):
-        self.kd = _param("Lambert(kd)", kd, nonneg=True)
-
-    def _eval(self, g: _Geometry) -> Array:
-        def channel(shared, kd):
-            (zero,) = shared
-            return zero + kd * _INV_PI
-
-        return _per_channel(g, channel, (jnp.zeros_like(g.ci),), self.kd)
+    def evaluate(self, g: Geometry) -> Array:
+        return _per_channel(lambda shared, kd: shared[0] + kd * _INV_PI, (g.ci * 0.0,), self.kd)
 
 
 def _diffuse_plus_lobe(shared, kd, ks):
@@ -231,6 +356,7 @@ def _diffuse_plus_lobe(shared, kd, ks):
     return kd * _INV_PI + ks * lobe
 
 
+@register_model
 class Phong(AbstractBRDF):
     r"""Normalised (energy-conserving) Phong, Lafortune & Willems 1994.
 
@@ -239,29 +365,26 @@ class Phong(AbstractBRDF):
         \qquad r = 2 (z\cdot\omega_i) z - \omega_i.
 
     Args:
-        kd, ks: diffuse and specular albedo, scalar or ``(C,)``, ``>= 0``.
+        kd, ks: diffuse and specular albedo, scalar or ``(C,)``, in ``[0, 1]``.
         shininess: the lecture's exponent ``n >= 0``, scalar.
 
     The gradient is not smooth where ``r.wo = 0``.
     """
 
-    kd: Array
-    ks: Array
-    shininess: Array
+    kd: Array = _kd()
+    ks: Array = _ks(1.0, 0.1, "specular albedo")
+    shininess: Array = _shininess()
     name: ClassVar[str] = "phong"
+    channels_independent: ClassVar[bool] = True
 
-    def __init__(self, kd: ArrayLike, ks: ArrayLike, shininess: ArrayLike):
-        self.kd = _param("Phong(kd)", kd, nonneg=True)
-        self.ks = _param("Phong(ks)", ks, nonneg=True)
-        self.shininess = _param("Phong(shininess)", shininess, nonneg=True, scalar=True)
-
-    def _eval(self, g: _Geometry) -> Array:
+    def evaluate(self, g: Geometry) -> Array:
         r_dot_wo = 2.0 * g.ci * g.co - g.wi_dot_wo  # mirror of wi about z, dotted with wo
         n = self.shininess
         lobe = (n + 2.0) / (2.0 * jnp.pi) * safe_pow(r_dot_wo, n)
-        return _per_channel(g, _diffuse_plus_lobe, (lobe,), self.kd, self.ks)
+        return _per_channel(_diffuse_plus_lobe, (lobe,), self.kd, self.ks)
 
 
+@register_model
 class BlinnPhong(AbstractBRDF):
     r"""Normalised Blinn-Phong (Blinn 1977; normalisation after Akenine-Möller et al.).
 
@@ -269,98 +392,37 @@ class BlinnPhong(AbstractBRDF):
         f = \frac{k_d}{\pi} + k_s \frac{n + 8}{8\pi} \max(0, \cos\theta_h)^n
 
     Args:
-        kd, ks: diffuse and specular albedo, scalar or ``(C,)``, ``>= 0``.
+        kd, ks: diffuse and specular albedo, scalar or ``(C,)``, in ``[0, 1]``.
         shininess: exponent ``n >= 0``, scalar.
 
     The factor ``(n+8)/(8 pi)`` is an approximate normalisation: the lobe's
-    directional albedo at normal view, ``(n+8)/4 int cos^n(theta/2) cos sin dtheta``,
-    peaks at 1.075 near ``n = 8`` (1.02 at ``n = 100``), so ``ks <= 0.93`` keeps
-    the albedo at or below 1.
+    directional albedo at normal view peaks at 1.075 near ``n = 8`` (1.02 at
+    ``n = 100``), so ``ks <= 0.93`` keeps the albedo at or below 1.
     """
 
-    kd: Array
-    ks: Array
-    shininess: Array
+    kd: Array = _kd()
+    ks: Array = _ks(1.0, 0.1, "specular albedo")
+    shininess: Array = _shininess()
     name: ClassVar[str] = "blinn-phong"
+    channels_independent: ClassVar[bool] = True
 
-    def __init__(self, kd: ArrayLike, ks: ArrayLike, shininess: ArrayLike):
-        self.kd = _param("BlinnPhong(kd)", kd, nonneg=True)
-        self.ks = _param("BlinnPhong(ks)", ks, nonneg=True)
-        self.shininess = _param("BlinnPhong(shininess)", shininess, nonneg=True, scalar=True)
-
-    def _eval(self, g: _Geometry) -> Array:
+    def evaluate(self, g: Geometry) -> Array:
         n = self.shininess
         lobe = (n + 8.0) / (8.0 * jnp.pi) * safe_pow(g.hz, n)
-        return _per_channel(g, _diffuse_plus_lobe, (lobe,), self.kd, self.ks)
+        return _per_channel(_diffuse_plus_lobe, (lobe,), self.kd, self.ks)
 
 
-class CookTorrance(AbstractBRDF):
-    r"""Cook-Torrance microfacet BRDF (Cook & Torrance 1982), physical form.
+class _CookTorranceLobe(AbstractBRDF):
+    """What both Cook-Torrance forms share: D, G, F and their static options."""
 
-    .. math::
-        f = \frac{k_d}{\pi}
-          + k_s \frac{F(\omega_o\cdot h; \eta)\, D(\cos\theta_h; m)\, G}
-                     {4 \cos\theta_i \cos\theta_o}
+    m: eqx.AbstractVar[Array]
+    distribution: eqx.AbstractVar[str]
+    fresnel: eqx.AbstractVar[str]
+    channels_independent: ClassVar[bool] = True
 
-    Args:
-        kd: diffuse albedo, scalar or ``(C,)``, ``>= 0``.
-        ks: specular weight, scalar or ``(C,)``, ``>= 0``.
-        m: RMS microfacet slope, scalar ``> 0``.
-        eta: relative index of refraction, scalar or ``(C,)``, ``> 0`` (use
-            :func:`eta_from_f0` to recover it from tabulated F0).
-        distribution: ``"beckmann"`` (default) or ``"phong"``. With ``"phong"``
-            ``m`` is the Beckmann-equivalent roughness and the shininess is
-            ``max(2/m^2 - 2, 0)`` (Walter et al. 2007); the clamp applies only for
-            ``m > sqrt(2)``.
-        fresnel: ``"dielectric"`` (default, the full unpolarised formula) or
-            ``"schlick"`` (with ``F0 = f0_from_eta(eta)``).
-
-    ``distribution`` and ``fresnel`` are static: the branch not chosen is not
-    traced or computed. The V-cavity form diverges as ``1/(cos_i cos_o)`` at
-    grazing angles; fitting excludes samples beyond 80° by default.
-    """
-
-    kd: Array
-    ks: Array
-    m: Array
-    eta: Array
-    distribution: str = eqx.field(static=True)
-    fresnel: str = eqx.field(static=True)
-    name: ClassVar[str] = "cook-torrance"
-
-    def __init__(
-        self,
-        kd: ArrayLike,
-        ks: ArrayLike,
-        m: ArrayLike,
-        eta: ArrayLike,
-        distribution: str = "beckmann",
-        fresnel: str = "dielectric",
-    ):
-        self.distribution = _choice(
-            "CookTorrance", "distribution", distribution, ("beckmann", "phong")
-        )
-        self.fresnel = _choice("CookTorrance", "fresnel", fresnel, ("dielectric", "schlick"))
-        self.kd = _param("CookTorrance(kd)", kd, nonneg=True)
-        self.ks = _param("CookTorrance(ks)", ks, nonneg=True)
-        self.m = _param("CookTorrance(m)", m, positive=True, scalar=True)
-        self.eta = _param("CookTorrance(eta)", eta, positive=True)
-
-    @classmethod
-    def coupled(cls, ks: ArrayLike, m: ArrayLike, eta: ArrayLike, **options) -> CookTorrance:
-        r"""The lecture's form: ``kd = (1 - ks) F0`` per channel, so ``kd + ks = 1`` weights.
-
-        The diffuse part is scaled by the Fresnel term at normal incidence,
-        ``F0 = f0_from_eta(eta)``; ``ks`` in ``[0, 1]``.
-        """
-        ks = jnp.asarray(ks)
-        kd = (1.0 - ks) * f0_from_eta(jnp.asarray(eta))
-        return cls(kd, ks, m, eta, **options)
-
-    @property
-    def f0(self) -> Array:
-        """Normal-incidence reflectance per channel, ``f0_from_eta(eta)``."""
-        return f0_from_eta(self.eta)
+    def __check_init__(self):
+        _choice(type(self).__name__, "distribution", self.distribution, ("beckmann", "phong"))
+        _choice(type(self).__name__, "fresnel", self.fresnel, ("dielectric", "schlick"))
 
     def _distribution(self, cos_h: Array) -> Array:
         if self.distribution == "beckmann":
@@ -373,20 +435,131 @@ class CookTorrance(AbstractBRDF):
             return fresnel_dielectric(cos_d, eta)
         return fresnel_schlick(cos_d, f0_from_eta(eta))
 
-    def _eval(self, g: _Geometry) -> Array:
+    def _specular(self, g: Geometry) -> Array:
+        """``D G / (4 cos_i cos_o)``, shared by the channels."""
         d = self._distribution(g.hz)  # microfacet distribution
         gv = vcavity_g(g.hz, g.ci, g.co, g.hd)  # V-cavity shadowing/masking
-        spec = d * gv / (4.0 * g.ci_safe * g.co_safe)
+        return d * gv / (4.0 * g.ci_safe * g.co_safe)
 
+
+def _m():
+    return parameter(
+        per_channel=False,
+        constraint=Interval(M_FLOOR, 2.0),
+        default=0.2,
+        grid=tuple(float(x) for x in np.geomspace(0.002, 1.0, 14)),
+        doc="RMS microfacet slope (Beckmann roughness)",
+    )
+
+
+def _eta():
+    return parameter(
+        per_channel=False,
+        constraint=IorFromF0(1e-4, 0.995),
+        default=1.5,
+        grid=_eta_grid(),
+        may_be_per_channel=True,
+        doc="relative index of refraction (fitted through F0)",
+    )
+
+
+@register_model
+class CookTorrance(_CookTorranceLobe):
+    r"""Cook-Torrance microfacet BRDF (Cook & Torrance 1982), physical form.
+
+    .. math::
+        f = \frac{k_d}{\pi}
+          + k_s \frac{F(\omega_o\cdot h; \eta)\, D(\cos\theta_h; m)\, G}
+                     {4 \cos\theta_i \cos\theta_o}
+
+    Args:
+        kd: diffuse albedo, scalar or ``(C,)``, in ``[0, 1]``.
+        ks: specular weight, scalar or ``(C,)``, in ``[0, 4/pi]`` (:data:`KS_MAX`).
+        m: RMS microfacet slope, scalar, in ``[1e-3, 2]`` (:data:`M_FLOOR`).
+        eta: relative index of refraction, scalar (or ``(C,)``), ``> 0``; fits keep it
+            above 1 and move it through ``F0 = f0_from_eta(eta)`` in ``[1e-4, 0.995]``
+            (use :func:`eta_from_f0` to recover it from tabulated F0).
+        distribution: ``"beckmann"`` (default) or ``"phong"``. With ``"phong"``
+            ``m`` is the Beckmann-equivalent roughness and the shininess is
+            ``max(2/m^2 - 2, 0)`` (Walter et al. 2007).
+        fresnel: ``"dielectric"`` (default, the full unpolarised formula) or
+            ``"schlick"`` (with ``F0 = f0_from_eta(eta)``).
+
+    ``distribution`` and ``fresnel`` are static: the branch not chosen is not traced.
+    The V-cavity form diverges as ``1/(cos_i cos_o)`` at grazing angles; fitting
+    excludes samples beyond 80° by default.
+    """
+
+    kd: Array = _kd()
+    ks: Array = _ks(KS_MAX, 1.0, "specular weight")
+    m: Array = _m()
+    eta: Array = _eta()
+    distribution: str = eqx.field(static=True, default="beckmann")
+    fresnel: str = eqx.field(static=True, default="dielectric")
+    name: ClassVar[str] = "cook-torrance"
+
+    @classmethod
+    def coupled(cls, ks: ArrayLike, m: ArrayLike, eta: ArrayLike, **options) -> CookTorrance:
+        r"""The lecture's form as a plain Cook-Torrance: ``kd = (1 - ks) F0`` per channel."""
+        ks = jnp.asarray(ks)
+        kd = (1.0 - ks) * f0_from_eta(jnp.asarray(eta))
+        return cls(kd, ks, m, eta, **options)
+
+    @property
+    def f0(self) -> Array:
+        """Normal-incidence reflectance per channel, ``f0_from_eta(eta)``."""
+        return f0_from_eta(self.eta)
+
+    def evaluate(self, g: Geometry) -> Array:
         def channel(shared, kd, ks, eta):
             spec, cos_d = shared
             return kd * _INV_PI + ks * self._fresnel(cos_d, eta) * spec  # Fresnel per channel
 
-        return _per_channel(g, channel, (spec, g.hd), self.kd, self.ks, self.eta)
+        return _per_channel(channel, (self._specular(g), g.hd), self.kd, self.ks, self.eta)
 
 
-MODELS: dict[str, type[AbstractBRDF]] = {
-    cls.name: cls for cls in (Lambert, Phong, BlinnPhong, CookTorrance)
-}
+@register_model
+class CoupledCookTorrance(_CookTorranceLobe):
+    r"""Cook-Torrance in the lecture's form: the diffuse part is ``kd = (1 - ks) F0``.
 
-__all__ = ["AbstractBRDF", "Lambert", "Phong", "BlinnPhong", "CookTorrance", "MODELS"]
+    .. math::
+        f = \frac{(1 - k_s) F_0}{\pi}
+          + k_s \frac{F(\omega_o\cdot h; \eta)\, D\, G}{4 \cos\theta_i \cos\theta_o},
+        \qquad F_0 = \left(\frac{\eta - 1}{\eta + 1}\right)^2,
+
+    so that the weights ``kd + ks`` add to one (REFERENCE §2). Parameters as
+    :class:`CookTorrance`, with ``ks`` in ``[0, 1]`` and no ``kd`` of its own.
+    """
+
+    ks: Array = _ks(1.0, 0.5, "specular weight; the diffuse weight is 1 - ks")
+    m: Array = _m()
+    eta: Array = _eta()
+    distribution: str = eqx.field(static=True, default="beckmann")
+    fresnel: str = eqx.field(static=True, default="dielectric")
+    name: ClassVar[str] = "coupled-cook-torrance"
+
+    @property
+    def kd(self) -> Array:
+        """The derived diffuse albedo ``(1 - ks) F0`` per channel."""
+        return (1.0 - self.ks) * f0_from_eta(self.eta)
+
+    def evaluate(self, g: Geometry) -> Array:
+        def channel(shared, ks, eta):
+            spec, cos_d = shared
+            kd = (1.0 - ks) * f0_from_eta(eta)
+            return kd * _INV_PI + ks * self._fresnel(cos_d, eta) * spec
+
+        return _per_channel(channel, (self._specular(g), g.hd), self.ks, self.eta)
+
+
+__all__ = [
+    "AbstractBRDF",
+    "BlinnPhong",
+    "CookTorrance",
+    "CoupledCookTorrance",
+    "Geometry",
+    "KS_MAX",
+    "Lambert",
+    "M_FLOOR",
+    "Phong",
+]

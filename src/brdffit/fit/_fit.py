@@ -8,11 +8,17 @@ The problem solved is
 over the fit domain :math:`\mathcal{D}` (samples with ``theta_i`` and ``theta_o`` at
 or below ``max_theta``, default 80°), where ``rho`` is the metric residual
 (:mod:`~brdffit.fit._metrics`), ``w`` the optional weights and ``x(u)`` the
-transform to physical parameters (:mod:`~brdffit.fit._transform`).
+transform of each free parameter from its declared constraint
+(:mod:`brdffit._parameters`).
+
+The fitter reads everything about the model from its declarations: which parameters
+exist, their shapes, ranges and defaults, which are linear (for the initial guess),
+and whether the channels are independent (for the Jacobian). It builds the model
+object itself at every step and calls it; it evaluates no formula of its own.
 
 Why 80°: real rigs barely measure beyond, and the V-cavity Cook-Torrance diverges
 there (``G`` stays near 1 while ``1/(cos_i cos_o)`` explodes), so a few grazing
-cells would otherwise carry most of the squared error and distort the fit.
+cells would otherwise carry most of the squared error.
 """
 
 from __future__ import annotations
@@ -27,27 +33,30 @@ import numpy as np
 import optimistix as optx
 
 from .._models import AbstractBRDF
+from .._registry import model_class
 from .._samples import Samples
-from ._init import starts
+from .._version import __version__
+from ._guess import grid_subset, pick_starts
+from ._layout import Layout
 from ._metrics import check_metric
-from ._parameters import ModelSpec, model_options, model_values
 from ._result import FitResult
-from ._solve import SolveConfig, check_solver, compiled_guess, compiled_solve, to_host
-from ._transform import OutOfRange, to_unconstrained_columns
+from ._solve import PROGRAMS, SolveConfig, check_solver, guess_fn, solve_fn, to_host
 
 _COVARIANCES = ("sandwich", "classic")
+#: The metric a fit minimises unless told otherwise.
+DEFAULT_METRIC = "cosine-weighted"
 
 
 @dataclass
 class Problem:
-    """One validated fit problem, ready for the compiled solve (host arrays)."""
+    """One validated fit problem, ready for the compiled solve."""
 
     config: SolveConfig
-    metric: str
-    init: dict  # user-supplied physical starting values (may be partial)
+    template: AbstractBRDF  # every parameter at its start or fixed value, fit dtype
+    given: frozenset  # free parameters whose start the user gave
     fixed: tuple[str, ...]
     multistart: int
-    data: dict  # wi, wo, values, weight (fit domain only)
+    data: dict  # wi (n, 3), wo (n, 3), values (C, n), weight (n,): the fit domain
     n_samples: int
     max_theta: float
     covariance: str
@@ -56,7 +65,7 @@ class Problem:
 
 
 def precision(dtype):
-    """A context in which the solve traces: x64 off for float32 fits.
+    """A context in which a solve traces: x64 off for float32 fits.
 
     optimistix creates its internal scalars (step sizes, damping) in JAX's default
     float; with x64 on they would be float64 and clash with float32 parameters.
@@ -85,22 +94,48 @@ def _resolve_dtype(dtype, values) -> np.dtype:
     return dtype
 
 
+def _model(model, options: dict) -> AbstractBRDF:
+    """The model object a fit starts from: a name, a class, or an instance."""
+    if isinstance(model, str):
+        model = model_class(model)
+    if isinstance(model, type) and issubclass(model, AbstractBRDF):
+        try:
+            return model(**options)
+        except TypeError as err:
+            raise ValueError(f"`fit(model_options=...)`: {err}") from None
+    if isinstance(model, AbstractBRDF):
+        if options:
+            model = type(model)(**{**model.values(), **model.options(), **options})
+        return model
+    raise ValueError(f"`fit(model=...)` must be a model name, class or object, got {model!r}.")
+
+
+def _as_names(api: str, names, known) -> tuple[str, ...]:
+    if isinstance(names, str):
+        names = (names,)
+    names = tuple(names)
+    for n in names:
+        if n not in known:
+            raise ValueError(f"`fit({api}=...)`: the model has {list(known)}, got {n!r}.")
+    return names
+
+
 def prepare(
     samples,
     model="cook-torrance",
     *,
-    metric="cosine-weighted",
+    metric=DEFAULT_METRIC,
     solver="levenberg-marquardt",
     init=None,
     fixed=(),
-    coupled=False,
-    eta_per_channel=False,
+    bounds=None,
+    per_channel=(),
     multistart=8,
     dtype=None,
     max_steps=256,
     max_theta=80.0,
     covariance="sandwich",
-    model_options_=None,
+    model_options=None,
 ) -> Problem:
     """Validate the arguments of :func:`fit` and cut the table to the fit domain."""
     check_metric(metric)
@@ -118,59 +153,121 @@ def prepare(
     if not 0.0 < float(max_theta) <= 90.0:
         raise ValueError(f"`fit(max_theta=...)` must be in (0, 90] degrees, got {max_theta!r}.")
 
-    # the model: a name, or an object whose options and values are used
-    options = dict(model_options_ or {})
-    start = {}
-    if isinstance(model, AbstractBRDF):
-        options = {**model_options(model), **options}
-        start = model_values(model)
-        name = model.name
-    elif isinstance(model, str):
-        name = model
-    else:
-        raise ValueError(f"`fit(model=...)` must be a model name or object, got {model!r}.")
+    base = _model(model, dict(model_options or {}))
+    params = base.parameters()
+    values = np.asarray(samples.values)
+    n_ch = values.shape[1]
+
+    # starting and fixed values: the model object's, then init's, then fixed's
+    start = base.values() if isinstance(model, AbstractBRDF) else {}
     if isinstance(init, AbstractBRDF):
-        init = model_values(init)
+        init = init.values()
     if init is not None and not isinstance(init, dict):
         raise ValueError(f"`fit(init=...)` must be a dict or a model object, got {init!r}.")
     start.update({k: np.asarray(v, np.float64) for k, v in (init or {}).items()})
-
-    values = np.asarray(samples.values)
-    n_ch = values.shape[1]
-    spec = ModelSpec.make(
-        name, options, coupled=coupled, eta_per_channel=eta_per_channel, n_channels=n_ch
-    )
-    if spec.coupled:
-        start.pop("kd", None)  # derived from ks and eta in the coupled form
-    unknown = sorted(set(start) - set(spec.fitted_names))
-    if unknown:
-        raise ValueError(
-            f"`fit(init=...)`: {name!r} fits {list(spec.fitted_names)}, got unknown {unknown}."
-        )
-    for k, v in start.items():
-        if v.size > 1 and (v.ndim != 1 or v.size != n_ch):
-            raise ValueError(
-                f"`fit`: the samples have {n_ch} channel(s) {samples.channels!r} but the "
-                f"model/init gives {k!r} with {v.size} values; pass a {n_ch}-channel model."
-            )
-        if v.size > 1 and not spec.shape(k):
-            raise ValueError(f"`fit(init=...)`: {k!r} is shared by the channels, got {v}.")
-    fixed = tuple(fixed)
+    if isinstance(fixed, dict):
+        start.update({k: np.asarray(v, np.float64) for k, v in fixed.items()})
+        fixed = tuple(fixed)
+    fixed = _as_names("fixed", fixed, params)
+    _as_names("init", tuple(start), params)
     for k in fixed:
-        if k not in spec.fitted_names:
-            raise ValueError(
-                f"`fit(fixed=...)`: {name!r}{' (coupled)' if coupled else ''} fits "
-                f"{list(spec.fitted_names)}, got {k!r}."
-            )
         if k not in start:
             raise ValueError(
-                f"`fit(fixed=...)`: {k!r} is held at its init value, but `init` gives none."
+                f"`fit(fixed=...)`: {k!r} is held at a value, but none is given: pass "
+                f"fixed={{{k!r}: value}} or init={{{k!r}: value}}."
             )
-    free = tuple(n for n in spec.fitted_names if n not in fixed)
+    split = set(_as_names("per_channel", per_channel, params))
+    for k in split:
+        if not params[k].may_be_per_channel:
+            raise ValueError(f"`fit(per_channel=...)`: {k!r} is shared by every channel.")
+    free = tuple(n for n in params if n not in fixed)
     if not free:
         raise ValueError("`fit(fixed=...)` holds every parameter; nothing is left to fit.")
 
-    # bad values (one pass when there are none)
+    # constraints, with user bounds
+    constraints = {n: p.constraint for n, p in params.items()}
+    for k, b in (bounds or {}).items():
+        _as_names("bounds", (k,), params)
+        try:
+            lo, hi = b
+            constraints[k] = constraints[k].bounded(lo, hi)
+        except (TypeError, ValueError) as err:
+            raise ValueError(f"`fit(bounds=...)`: {k!r}: {err}") from None
+
+    # shapes: per channel, or shared (made per channel on request or by a given vector)
+    shapes = {}
+    for n, p in params.items():
+        per = p.per_channel or n in split
+        v = start.get(n)
+        if v is not None and v.size > 1:
+            if v.ndim != 1 or v.size != n_ch:
+                raise ValueError(
+                    f"`fit`: the samples have {n_ch} channel(s) {samples.channels!r} but "
+                    f"{n!r} has {v.size} values; give a scalar or {n_ch} values."
+                )
+            if not p.may_be_per_channel:
+                raise ValueError(f"`fit(init=...)`: {n!r} is shared by the channels, got {v}.")
+            per = True
+        shapes[n] = (n_ch,) if per else ()
+    for n, v in start.items():
+        if not np.all(constraints[n].admits(v)):
+            raise ValueError(
+                f"`fit`: {n!r} = {v} is outside its range {constraints[n].describe()}."
+            )
+
+    data, n_used = _domain(samples, values, float(max_theta))
+    n_free = sum(math.prod(shapes[n]) for n in free)
+    if n_used < n_free:
+        raise ValueError(
+            f"`fit(samples)`: {n_used} valid samples with theta_i, theta_o <= {max_theta:g}° "
+            f"(of {len(samples)}), fewer than the {n_free} free parameters."
+        )
+    if metric == "log" and np.any(data["values"] * data["wi"][:, 2] * (data["weight"] > 0) <= -1):
+        raise ValueError("`fit(metric='log')` needs f cos theta_i > -1 for every sample.")
+
+    dtype = _resolve_dtype(dtype, values)
+    data = {k: v.astype(dtype, copy=False) for k, v in data.items()}
+    template = base.replace(
+        **{
+            n: jnp.asarray(
+                np.broadcast_to(start.get(n, params[n].default), shapes[n]).astype(dtype)
+            )
+            for n in params
+        }
+    )
+    layout = Layout(
+        names=free,
+        shapes=tuple(shapes[n] for n in free),
+        constraints=tuple(constraints[n] for n in free),
+        n_channels=n_ch,
+        independent=bool(type(base).channels_independent) and n_ch > 1,
+    )
+    # a free start must lie inside the range the fit moves in (raises naming it)
+    given = frozenset(n for n in free if n in start)
+    try:
+        layout.to_unconstrained({n: np.asarray(template.get(n)) for n in free})
+    except ValueError as err:
+        if any(repr(n) in str(err) for n in given):
+            raise ValueError(f"`fit(init=...)`: {err}") from None
+    rtol, atol = _tolerances(dtype)
+    config = SolveConfig(layout, metric, solver, int(max_steps), rtol, atol)
+    return Problem(
+        config=config,
+        template=template,
+        given=given,
+        fixed=fixed,
+        multistart=int(multistart),
+        data=data,
+        n_samples=n_used,
+        max_theta=float(max_theta),
+        covariance=covariance,
+        channels=tuple(samples.channels),
+        dtype=dtype,
+    )
+
+
+def _domain(samples: Samples, values: np.ndarray, max_theta: float) -> tuple[dict, int]:
+    """The fit domain's arrays (``values`` channel-major) and its count of used samples."""
     if not np.isfinite(values).all():
         nan = np.isnan(values)
         if nan.any():
@@ -184,177 +281,156 @@ def prepare(
     weight = None if samples.weight is None else np.asarray(samples.weight, np.float64)
     if weight is not None and not (np.all(np.isfinite(weight)) and np.all(weight >= 0)):
         raise ValueError("`fit(samples)`: weights must be finite and >= 0.")
-
-    # the fit domain: theta <= max_theta as a cosine bound (the 1e-9° slack keeps a table
-    # on an exact 80° grid line in)
+    # theta <= max_theta as a cosine bound (the 1e-9° slack keeps an exact 80° grid line in)
     wi, wo = np.asarray(samples.wi, np.float64), np.asarray(samples.wo, np.float64)
-    cos_max = max(math.cos(math.radians(float(max_theta) + 1e-9)), 0.0)
+    cos_max = max(math.cos(math.radians(max_theta + 1e-9)), 0.0)
     lowest = np.minimum(wi[:, 2], wo[:, 2])
     keep = (lowest >= cos_max) & (lowest > 0) if cos_max == 0.0 else lowest >= cos_max
     if not keep.all():
-        # np.compress: a boolean row index copies (N, 3) arrays 4x slower (3 ms at 1e5)
         wi, wo, values = (np.compress(keep, a, axis=0) for a in (wi, wo, values))
         weight = None if weight is None else np.compress(keep, weight)
-    if weight is None:  # every sample counts
-        n_used = len(values)
-        weight = np.ones(n_used)
-        zero = n_used > 0 and not values.any()
-    else:
-        used = weight > 0
-        n_used = int(np.count_nonzero(used))
-        zero = n_used > 0 and not np.any(values[used] != 0)
-    n_free = sum(math.prod(spec.shape(n)) for n in free)
-    if n_used < n_free:
-        raise ValueError(
-            f"`fit(samples)`: {n_used} valid samples with theta_i, theta_o <= {max_theta:g}° "
-            f"(of {len(samples)}), fewer than the {n_free} free parameters."
-        )
-    if zero:
+    if weight is None:
+        weight = np.ones(len(values))
+    used = weight > 0
+    n_used = int(np.count_nonzero(used))
+    if n_used > 0 and not np.any(values[used] != 0):
         raise ValueError(
             "`fit(samples)`: every value in the fit domain is zero; there is nothing to fit."
         )
-    if metric == "log" and np.any(values * wi[:, 2:3] * (weight > 0)[:, None] <= -1):
-        raise ValueError("`fit(metric='log')` needs f cos theta_i > -1 for every sample.")
+    data = {"wi": wi, "wo": wo, "values": np.ascontiguousarray(values.T), "weight": weight}
+    return data, n_used
 
-    dtype = _resolve_dtype(dtype, values)
-    rtol, atol = _tolerances(dtype)
-    normal = np.dtype(dtype) == np.float64
-    config = SolveConfig(
-        spec, free, solver, int(max_steps), rtol, atol, metric=metric, normal_equations=normal
-    )
+
+def _inside(constraint, x: np.ndarray) -> np.ndarray:
+    """``x`` moved just inside the open range of ``constraint`` (a start, not a fit)."""
+    lo, hi = constraint.lo, constraint.hi
+    span = hi - lo if math.isfinite(hi - lo) else max(1.0, abs(lo))
+    d = 1e-6 * span
+    if math.isinf(hi):
+        floor = lo + max(1e-9, 1e-6 * float(np.max(np.abs(x - lo), initial=0.0)))
+        return np.maximum(x, floor)
+    return np.clip(x, lo + d, hi - d)
+
+
+def start_points(problem: Problem, guessed) -> np.ndarray:
+    """The ``(S, p)`` unconstrained starts: the guess's grid points, or the given start."""
+    layout = problem.config.layout
+    template = problem.template
+    if guessed is None:  # every free start given
+        phys = {n: np.asarray(template.get(n), np.float64) for n in layout.names}
+        return layout.to_unconstrained(phys)[None].astype(problem.dtype)
+    grid, scores, solved, gridded = guessed
+    chosen = pick_starts(grid, scores, gridded, problem.multistart)
+    rows = []
+    for k in chosen:
+        phys = {}
+        for n, shape, c in zip(layout.names, layout.shapes, layout.constraints, strict=True):
+            if n in grid:
+                v = grid[n][k]
+            elif n in solved:
+                v = solved[n][k]  # (C,)
+                v = v.mean() if shape == () else v
+            else:
+                v = template.get(n)
+            phys[n] = _inside(c, np.broadcast_to(np.asarray(v, np.float64), shape))
+        rows.append(layout.to_unconstrained(phys))
+    return np.stack(rows).astype(problem.dtype)
+
+
+def guess(problem: Problem):
+    """``(grid, scores, solved, gridded)`` of the initial guess, or ``None`` if not needed.
+
+    Returns the compile time as well: ``(guessed, compile_seconds)``.
+    """
+    layout = problem.config.layout
+    params = problem.template.parameters()
+    todo = [n for n in layout.names if n not in problem.given]
+    if not todo:
+        return None, 0.0
+    linear = tuple(n for n in todo if params[n].linear)
+    gridded = tuple(n for n in todo if not params[n].linear and params[n].grid)
+    if not linear and not gridded:
+        return None, 0.0
+    idx = grid_subset(problem.data["values"], problem.data["weight"])
     data = {
-        "wi": wi.astype(dtype, copy=False),
-        "wo": wo.astype(dtype, copy=False),
-        "values": values.astype(dtype, copy=False),
-        "weight": weight.astype(dtype, copy=False),
+        "wi": problem.data["wi"][idx],
+        "wo": problem.data["wo"][idx],
+        "values": problem.data["values"][:, idx],
+        "weight": problem.data["weight"][idx],
     }
-    return Problem(
-        config=config,
-        metric=metric,
-        init=start,
-        fixed=fixed,
-        multistart=int(multistart),
-        data=data,
-        n_samples=n_used,
-        max_theta=float(max_theta),
-        covariance=covariance,
-        channels=tuple(samples.channels),
-        dtype=dtype,
+    key = ("guess", problem.config.metric, gridded, linear)
+    fn = guess_fn(problem.config.metric, gridded, linear)
+    out, seconds = PROGRAMS.call(key, fn, problem.template, data)
+    grid, scores, solved = to_host(out)
+    return (grid, scores, solved, gridded), seconds
+
+
+def solve_problem(problem: Problem) -> tuple[dict, float]:
+    """The host outputs of one problem's compiled solve, and the compile seconds."""
+    with precision(problem.dtype):
+        guessed, seconds = guess(problem)
+        y0s = start_points(problem, guessed)
+        out, more = PROGRAMS.call(
+            ("solve", problem.config), solve_fn(problem.config), y0s, problem.template,
+            problem.data,
+        )
+        return to_host(out), seconds + more
+
+
+def _message(result, converged: bool) -> str:
+    return "successful" if converged else (optx.RESULTS[result] or "failed")
+
+
+def make_result(problem: Problem, out: dict, seconds: float, compile_seconds: float):
+    """A :class:`FitResult` from the host outputs of one compiled solve."""
+    layout = problem.config.layout
+    flat = {k: out[k] for k in ("values", "stderr_sandwich", "stderr_classic")}
+    rows = {k: layout.unravel(np.asarray(v, np.float64)) for k, v in flat.items()}
+    model = problem.template.replace(
+        **{n: jnp.asarray(v) for n, v in rows["values"].items()}
     )
-
-
-def _unconstrained(spec, names: list, x, phys: dict) -> np.ndarray:
-    """``to_unconstrained_columns`` of ``x`` (columns named ``names``), with an error that
-    names the parameter and the value given."""
-    try:
-        return to_unconstrained_columns(tuple(spec.param(n).kind for n in names), x)
-    except OutOfRange as err:
-        name = names[err.column]
-        raise ValueError(
-            f"`fit(init=...)`: {name!r}: initial value {phys[name]} is outside the open "
-            f"range {spec.param(name).constraint}"
-        ) from None
-
-
-def start_points(problem: Problem, guessed: dict) -> tuple[np.ndarray, dict]:
-    """Unconstrained ``(y0s, fixed)``: the ``(S, p)`` multistarts of the free coordinates,
-    flat in ``config.free`` order (the solver iterates on one flat vector), and the
-    fixed values (in physical units: they are held exactly)."""
-    spec, free = problem.config.spec, problem.config.free
-    phys = {}
-    for name in spec.fitted_names:
-        value = problem.init.get(name, guessed.get(name))
-        phys[name] = np.broadcast_to(np.asarray(value, np.float64), spec.shape(name))
-    # the starting values themselves first (fixed ones too), so that a range error names
-    # the value given; then the perturbed starts, all in one call
-    names = [n for n in spec.fitted_names for _ in range(phys[n].size)]
-    x = np.concatenate([phys[n].ravel() for n in spec.fitted_names])
-    u = _unconstrained(spec, names, x, phys)
-    if problem.multistart == 1:
-        y0s = u[[n in free for n in names]][None]
-    else:
-        points = starts(spec, phys, problem.multistart)
-        columns = [np.stack([p[n] for p in points]).reshape(len(points), -1) for n in free]
-        y0s = _unconstrained(spec, [n for n in names if n in free], np.hstack(columns), phys)
-    fixed = {n: phys[n].astype(problem.dtype) for n in problem.fixed}
-    return y0s.astype(problem.dtype), fixed
-
-
-def _message(result, converged) -> str:
-    if converged:  # optimistix's text for success is empty (and looking it up costs 25 us)
-        return "successful"
-    return optx.RESULTS[result] or "failed"
-
-
-def make_result(problem: Problem, out: dict, seconds: float) -> FitResult:
-    """A :class:`FitResult` from the (host) outputs of one compiled solve (see
-    :func:`~brdffit.fit._solve._summary` for their layout)."""
-    from .. import __version__
-
-    spec = problem.config.spec
-    values = np.asarray(out["values"], np.float64)  # (3, q): params, sandwich, classic
-    rows = ({}, {}, {})
-    at = 0
-    for name in spec.reported_names:
-        shape = spec.shape(name)
-        size = math.prod(shape)
-        for row, part in zip(rows, values[:, at : at + size], strict=True):
-            row[name] = part.reshape(shape)
-        at += size
-    params, sandwich, classic = rows
-    converged, steps = (int(v) for v in out["status"])
-    costs = np.asarray(out["costs"], np.float64)
-    rmse = np.asarray(out["rmse"], np.float64)
-    options = {**spec.option_dict, "coupled": spec.coupled}
+    model = jax.tree_util.tree_map(lambda a: np.asarray(a, np.float64), model)
+    zeros = {n: np.zeros(np.shape(model.get(n))) for n in problem.fixed}
+    sandwich = {**rows["stderr_sandwich"], **zeros}
+    classic = {**rows["stderr_classic"], **zeros}
+    converged = bool(out["converged"])
     return FitResult(
-        model_name=spec.name,
-        params=params,
+        model=model,
         stderr=sandwich if problem.covariance == "sandwich" else classic,
-        rmse=rmse[0],
-        rmse_metric=rmse[1],
-        metric=problem.metric,
-        converged=bool(converged),
+        rmse=np.asarray(out["rmse"], np.float64),
+        rmse_metric=np.asarray(out["rmse_metric"], np.float64),
+        metric=problem.config.metric,
+        converged=converged,
         message=_message(out["result"], converged),
-        iterations=steps,
+        iterations=int(out["steps"]),
         n_samples=problem.n_samples,
         seconds=float(seconds),
+        compile_seconds=float(compile_seconds),
         max_theta=problem.max_theta,
-        options=options,
         solver=problem.config.solver,
         covariance=problem.covariance,
+        fixed=problem.fixed,
+        free=layout.names,
         stderr_sandwich=sandwich,
         stderr_classic=classic,
-        cost=float(costs[0]),
-        start_costs=costs[1:],
+        correlation=np.asarray(out["correlation"], np.float64),
+        cost=float(out["cost"]),
+        start_costs=np.asarray(out["start_costs"], np.float64),
         channels=problem.channels,
         brdffit_version=__version__,
     )
-
-
-def solve_problem(problem: Problem) -> dict:
-    """The (host) outputs of the compiled solve of one problem: guess, starts, solve."""
-    with precision(problem.dtype):
-        if set(problem.config.spec.fitted_names) <= set(problem.init):
-            # every start value given: no guess, and the host arrays go to the solve
-            # directly (a separate device_put costs 0.1 ms more at 1e3 samples)
-            data, guessed = problem.data, {}
-        else:
-            data = jax.device_put(problem.data)  # once, for the guess and the solve
-            guessed = to_host(compiled_guess(problem.config.spec, False)(data))
-        y0s, fixed_u = start_points(problem, guessed)
-        return to_host(compiled_solve(problem.config)(y0s, fixed_u, data))
 
 
 def fit(
     samples: Samples,
     model="cook-torrance",
     *,
-    metric: str = "cosine-weighted",
+    metric: str = DEFAULT_METRIC,
     solver: str = "levenberg-marquardt",
     init=None,
     fixed=(),
-    coupled: bool = False,
-    eta_per_channel: bool = False,
+    bounds: dict | None = None,
+    per_channel=(),
     multistart: int = 8,
     dtype=None,
     max_steps: int = 256,
@@ -367,24 +443,26 @@ def fit(
 
     Args:
         samples: a :class:`brdffit.Samples` table (``f`` in sr^-1, without the cosine).
-        model: ``"lambert"``, ``"phong"``, ``"blinn-phong"``, ``"cook-torrance"``, or a
-            model object whose static options (``distribution``, ``fresnel``) and
-            parameter values (as ``init``) are used.
+        model: a registered model name (:func:`brdffit.model_names`), a model class, or
+            a model object whose static options and parameter values (as ``init``) are
+            used.
         metric: ``"l2"``, ``"cosine-weighted"`` (default), ``"log"`` or ``"cube-root"``.
-        solver: ``"levenberg-marquardt"`` (default), ``"gauss-newton"`` or ``"dogleg"``.
-        init: starting values, a dict by parameter name or a model object; missing
-            ones come from the data-driven guess (see :mod:`brdffit.fit._init`).
-        fixed: names of parameters held at their ``init`` values.
-        coupled: Cook-Torrance in the lecture's form ``CookTorrance.coupled(ks, m, eta)``,
-            ``kd = (1 - ks) F0`` with ``0 < ks < 1``.
-        eta_per_channel: fit one ``eta`` per channel (Cook-Torrance).
-        multistart: number of starting points, solved together in one batched solve.
+        solver: ``"levenberg-marquardt"`` (default), ``"dogleg"`` or ``"gauss-newton"``.
+        init: starting values, a dict by parameter name or a model object; the others
+            come from the data-driven guess (:mod:`brdffit.fit._guess`).
+        fixed: parameters held at a value: a dict ``{name: value}``, or names whose value
+            ``init`` (or the model object) gives.
+        bounds: ``{name: (lo, hi)}`` narrowing a parameter's declared range (``None``
+            keeps an end).
+        per_channel: shared parameters to fit one value per channel (e.g. ``("eta",)``).
+        multistart: number of starting points, explored together in one batched solve.
         dtype: computation dtype (default: that of ``samples.values``).
-        max_steps: optimistix step limit per start.
+        max_steps: optimistix step limit.
         max_theta: fit only samples with ``theta_i, theta_o <= max_theta`` degrees.
         covariance: ``"sandwich"`` (HC0, default) or ``"classic"`` for ``.stderr``.
         throw: raise ``RuntimeError`` when the fit does not converge.
-        model_options: static options, e.g. ``{"fresnel": "schlick"}``.
+        model_options: static options of a model given by name or class, e.g.
+            ``{"fresnel": "schlick"}``.
 
     Returns:
         A :class:`FitResult`; ``.model`` is the fitted model object.
@@ -399,18 +477,19 @@ def fit(
         solver=solver,
         init=init,
         fixed=fixed,
-        coupled=coupled,
-        eta_per_channel=eta_per_channel,
+        bounds=bounds,
+        per_channel=per_channel,
         multistart=multistart,
         dtype=dtype,
         max_steps=max_steps,
         max_theta=max_theta,
         covariance=covariance,
-        model_options_=model_options,
+        model_options=model_options,
     )
     t0 = time.perf_counter()
-    out = solve_problem(problem)
-    result = make_result(problem, out, time.perf_counter() - t0)
+    out, compile_seconds = solve_problem(problem)
+    seconds = time.perf_counter() - t0 - compile_seconds
+    result = make_result(problem, out, seconds, compile_seconds)
     if throw and not result.converged:
         raise RuntimeError(f"`fit` did not converge: {result.message}")
     return result

@@ -1,0 +1,224 @@
+r"""brdffit's Levenberg-Marquardt, built from optimistix's public parts.
+
+:class:`LevenbergMarquardt` is an :class:`optimistix.AbstractGaussNewton` whose fields
+are a :class:`NormalDescent` and an :class:`optimistix.ClassicalTrustRegion` with
+brdffit's constants, the way optimistix's documentation builds custom solvers. It is
+solved through :func:`optimistix.least_squares`, so optimistix's iteration, Cauchy
+termination and result codes are the ones a fit reports.
+
+**The descent.** :class:`optimistix.DampedNewtonDescent` solves, for every trial step,
+the augmented least-squares problem :math:`[J; \sqrt\lambda I]\,\delta = [r; 0]`, whose
+normal equations are :math:`(J^T J + \lambda I)\,\delta = J^T r`; ``J`` and ``r``
+change only when a step is accepted. :class:`NormalDescent` splits the work as
+MINPACK's ``lmpar`` does: ``query`` (once per accepted point) forms ``J^T J`` and
+``J^T r``; ``step`` (once per trust-region radius) adds ``lambda I`` and solves the
+``p x p`` system by Cholesky. Where the model's channels are independent it forms
+``J^T J`` from per-channel Gram matrices (:func:`channel_normal`). Normal equations
+square the condition number of ``J``; the columns are scaled to unit norm first
+(Jacobi preconditioning), which keeps float32 fits well conditioned too.
+
+**Two stops at a minimum resolved to rounding.** optimistix stops when a step changes
+both ``y`` and the residuals by less than ``atol + rtol |.|`` (its Cauchy criterion),
+tested after an *accepted* step. At a minimum resolved to rounding, a step that should
+lower the cost by a few ulps can be rejected again and again while the trust region
+shrinks, until ``max_steps`` (seen on 11 of 86 noisy tables). MINPACK stops there by
+its ``ftol`` and ``xtol`` tests. Both live in the descent, through optimistix's public
+interface: the descent returns a **zero step** when
+
+- even the undamped (Gauss-Newton) step would lower the cost by at most
+  ``FTOL`` of it (``ftol``; :meth:`NormalDescent.exhausted`), or
+- the step it would take moves no coordinate by more than ``atol + rtol |y|`` in the
+  solver's norm (``xtol``).
+
+A zero step is accepted by the trust region (predicted and actual reduction are both
+0), and optimistix's own Cauchy criterion then ends the solve at that point, with
+``RESULTS.successful``. The price is one more evaluation of the residuals at the
+final point. No solver state is read from outside.
+"""
+
+from __future__ import annotations
+
+from collections.abc import Callable
+
+import equinox as eqx
+import jax
+import jax.numpy as jnp
+import numpy as np
+import optimistix as optx
+from jax import Array
+
+#: :meth:`NormalDescent.exhausted`: the relative cost reduction below which no step is
+#: worth taking (MINPACK's ``ftol``; scipy's default is 1e-8).
+FTOL = 1e-14
+
+#: The trust region of :class:`LevenbergMarquardt`: the damping is cut 100x (not 3.5x)
+#: after a step whose actual reduction is at least half (not 99 %) of the predicted
+#: one, and raised 10x (not 4x) after a rejected step. The columns of ``J`` differ by
+#: orders of magnitude (``kd`` against ``m``), and with optimistix's constants the weak
+#: directions crept for many steps (benchmarks/results/fit_speed.md).
+TRUST_REGION = {"high_cutoff": 0.5, "high_constant": 100.0, "low_constant": 0.1}
+
+
+def indicators(channels, p: int) -> np.ndarray:
+    """``(A, p)``: row ``a`` is one on the coordinates of parameter ``a``, zero elsewhere."""
+    out = np.zeros((len(channels), p))
+    for a, coords in enumerate(channels):
+        out[a, list(coords)] = 1.0
+    return out
+
+
+def channel_normal(channels, jvp, residual: Array, p: int, *, sandwich: bool = False):
+    r"""``(J^T J, J^T r)`` (and ``J^T diag(r^2) J`` if ``sandwich``) of a residual Jacobian.
+
+    The residuals are ``C`` channels one after another (row ``c n + k`` is channel ``c``
+    of sample ``k``), and channel ``c`` depends on parameter ``a`` only through the
+    coordinate ``channels[a][c]``. Each row of ``J`` then has one non-zero per parameter,
+    and ``J`` applied to the indicator of parameter ``a`` is that column for every
+    channel, ``q_a``: ``A`` products give the whole Jacobian, and its normal equations
+    are per-channel ``A x A`` Gram matrices scattered into ``p x p``. With
+    ``channels[j] = (j,)`` (one channel, every coordinate its own parameter) this is the
+    dense ``J^T J``. ``jvp(t)`` is ``J t`` (a lineax operator's ``mv``, or a linearised
+    function).
+    """
+    index = np.asarray(channels)  # (A, C)
+    n_par, n_ch = index.shape
+    dtype = residual.dtype
+    scatter = np.zeros((n_ch, n_par, p))  # one-hot: (c, a) -> coordinate
+    for a in range(n_par):
+        scatter[np.arange(n_ch), a, index[a]] = 1.0
+    q = jax.vmap(jvp)(jnp.asarray(indicators(channels, p), dtype))
+    q = q.reshape(n_par, n_ch, -1)
+    r = residual.reshape(n_ch, -1)
+    scatter = jnp.asarray(scatter, dtype)
+
+    def spread(gram):  # (C, A, A) -> (p, p)
+        return jnp.einsum("cap,cab,cbq->pq", scatter, gram, scatter)
+
+    jtj = spread(jnp.einsum("ack,bck->cab", q, q))
+    jtr = jnp.einsum("cap,ca->p", scatter, jnp.einsum("ack,ck->ca", q, r))
+    if not sandwich:
+        return jtj, jtr
+    qr = q * r
+    return jtj, jtr, spread(jnp.einsum("ack,bck->cab", qr, qr))
+
+
+def cholesky_solve(matrix: Array, vector: Array) -> Array:
+    """``matrix^-1 vector`` for a symmetric positive definite ``matrix``; NaN if it is not."""
+    factor = jnp.linalg.cholesky(matrix)
+    return jax.scipy.linalg.cho_solve((factor, True), vector)
+
+
+class _NormalState(eqx.Module):
+    jtj: Array  # J^T J at the last accepted point, columns scaled to unit norm, (p, p)
+    jtr: Array  # J^T r there, scaled alike, (p,)
+    scale: Array  # the column norms of J, (p,)
+    y: Array  # the last accepted point
+    exhausted: Array  # no step can lower the cost by more than FTOL of it
+
+
+class NormalDescent(optx.AbstractDescent):
+    r"""Damped Newton (Levenberg-Marquardt) steps ``-(J^T J + lambda I)^{-1} J^T r``.
+
+    ``y`` must be a flat vector. ``lambda = 1 / step_size``; a step size at or below the
+    dtype's epsilon gives a zero step, as in optimistix's ``damped_newton_step``. The
+    system is solved in columns scaled to unit norm, so ``lambda`` damps every
+    parameter alike. See the module docstring for the zero steps.
+
+    Attributes:
+        channels: ``channels[a][c]``, the coordinate of parameter ``a`` that channel ``c``
+            uses (see :func:`channel_normal`); ``None``: dense (one channel, every
+            coordinate its own parameter).
+        rtol, atol, norm: the solver's, for the ``xtol`` stop.
+    """
+
+    rtol: float
+    atol: float
+    norm: Callable = optx.max_norm
+    channels: tuple[tuple[int, ...], ...] | None = eqx.field(static=True, default=None)
+
+    def init(self, y: Array, f_info_struct) -> _NormalState:
+        del f_info_struct
+        p = y.shape[-1]
+        zero = jnp.zeros((), y.dtype)
+        ones = jnp.ones((p,), y.dtype)
+        return _NormalState(jnp.eye(p, dtype=y.dtype), ones * 0, ones, y, zero > 0)
+
+    def query(self, y: Array, f_info: optx.FunctionInfo.ResidualJac, state) -> _NormalState:
+        del state
+        p = y.shape[-1]
+        channels = self.channels or tuple((j,) for j in range(p))
+        jtj, jtr = channel_normal(channels, f_info.jac.mv, f_info.residual, p)
+        dtype = jtj.dtype
+        norms = jnp.sqrt(jnp.diagonal(jtj))
+        scale = jnp.where(norms > 0, norms, 1.0)  # a column of zeros stays as it is
+        jtj = jtj / scale[:, None] / scale[None, :]
+        jtr = jtr / scale
+        cost = 0.5 * jnp.sum(f_info.residual * f_info.residual)
+        # R >= 0.5 |g|^2 / lambda_max(J^T J) >= 0.5 |g|^2 / trace(J^T J): while this bound
+        # is above FTOL * cost (every step but the last few), R is not needed and its
+        # Cholesky solve is skipped.
+        bound = 0.5 * (jtr @ jtr) / jnp.trace(jtj)
+        reduction = jax.lax.cond(
+            bound > FTOL * cost,
+            lambda: bound,
+            # NaN if J^T J is singular (a channel zero everywhere): then never exhausted
+            lambda: 0.5 * jtr @ cholesky_solve(jtj, jtr),
+        )
+        exhausted = reduction <= FTOL * cost
+        return _NormalState(jtj, jtr, scale.astype(dtype), y, exhausted)
+
+    def step(self, step_size: Array, state: _NormalState) -> tuple[Array, optx.RESULTS]:
+        dtype = state.jtj.dtype
+        ok = step_size > jnp.finfo(step_size.dtype).eps
+        damping = jnp.where(ok, 1.0 / jnp.where(ok, step_size, 1.0), 1.0).astype(dtype)
+        p = state.jtr.shape[0]
+        solution = cholesky_solve(state.jtj + damping * jnp.eye(p, dtype=dtype), state.jtr)
+        delta = -solution / state.scale
+        finite = jnp.all(jnp.isfinite(delta))
+        # MINPACK's xtol: a step below the solver's tolerance is not taken (module doc)
+        tiny = self.norm(jnp.abs(delta) / (self.atol + self.rtol * jnp.abs(state.y))) < 1
+        zero = state.exhausted | tiny | jnp.invert(ok)
+        delta = jnp.where(zero | jnp.invert(finite), 0.0, delta)
+        result = optx.RESULTS.where(finite | zero, optx.RESULTS.successful,
+                                    optx.RESULTS.singular)
+        return delta, result
+
+    @staticmethod
+    def exhausted(state: _NormalState) -> Array:
+        r"""Whether even the undamped step would lower the cost by at most ``FTOL`` of it.
+
+        This is MINPACK's ``ftol`` test on the Gauss-Newton step, the largest reduction
+        the linear model offers: :math:`R = \tfrac12 g^T (J^T J)^{-1} g \le
+        \text{FTOL} \cdot \text{cost}`. By Cauchy-Schwarz in the :math:`J^T J` metric,
+        the step left moves a parameter by at most
+        :math:`\sqrt{\text{FTOL}\,(n - p)}` of its classic standard error.
+        """
+        return state.exhausted
+
+
+def _quiet(**kwargs) -> None:
+    del kwargs
+
+
+class LevenbergMarquardt(optx.AbstractGaussNewton):
+    """Levenberg-Marquardt with :class:`NormalDescent` and brdffit's trust region.
+
+    Args:
+        rtol, atol: optimistix's Cauchy tolerances (and the descent's ``xtol``).
+        channels: see :class:`NormalDescent`.
+    """
+
+    rtol: float
+    atol: float
+    norm: Callable
+    descent: NormalDescent
+    search: optx.ClassicalTrustRegion
+    verbose: Callable
+
+    def __init__(self, rtol: float, atol: float, channels=None, norm: Callable = optx.max_norm):
+        self.rtol = rtol
+        self.atol = atol
+        self.norm = norm
+        self.descent = NormalDescent(rtol, atol, norm, channels)
+        self.search = optx.ClassicalTrustRegion(**TRUST_REGION)
+        self.verbose = _quiet
