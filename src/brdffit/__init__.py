@@ -6,8 +6,6 @@ modules. Conventions (local frame, normal ``+z``, ``wi`` toward the light,
 :mod:`brdffit._frame` and the README.
 """
 
-from importlib.metadata import PackageNotFoundError, version
-
 from ._frame import (
     cos_theta as cos_theta,
     dir_to_spherical as dir_to_spherical,
@@ -37,6 +35,7 @@ from ._terms import (
     phong_d as phong_d,
     vcavity_g as vcavity_g,
 )
+from ._version import __version__ as __version__
 from .fit import FitResult as FitResult, fit as fit, fit_many as fit_many
 from .io import (
     FormatError as FormatError,
@@ -73,8 +72,3 @@ from .render import (
     write_exr as write_exr,
     write_png as write_png,
 )
-
-try:
-    __version__ = version("brdffit")
-except PackageNotFoundError:  # running from a source tree without installation
-    __version__ = "0.0.0"

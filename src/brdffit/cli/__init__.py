@@ -77,7 +77,7 @@ def build_parser() -> argparse.ArgumentParser:
         ),
         epilog="Run 'brdffit COMMAND --help' for the options of each command.",
     )
-    from brdffit import __version__
+    from brdffit._version import __version__
 
     parser.add_argument("--version", action="version", version=f"brdffit {__version__}")
     sub = parser.add_subparsers(dest="command", metavar="COMMAND")
