@@ -39,8 +39,10 @@ from ._version import __version__ as __version__
 from .fit import FitResult as FitResult, fit as fit, fit_many as fit_many
 from .io import (
     FormatError as FormatError,
+    RglTable as RglTable,
     load as load,
     read_merl as read_merl,
+    read_rgl as read_rgl,
     save as save,
     spectral_to_rgb as spectral_to_rgb,
     write_merl as write_merl,

@@ -1,4 +1,5 @@
-"""Readers and writers for reflectance data: CSV, MERL ``.binary``, pbrt ``.brdf``, NPZ.
+"""Readers and writers for reflectance data: CSV, MERL ``.binary``, pbrt ``.brdf``, NPZ,
+RGL-EPFL ``.bsdf`` (read only).
 
 ``load(path, **options)`` and ``save(obj, path)`` dispatch on the extension;
 every reader raises :class:`FormatError` (naming the file and the line or byte
@@ -16,3 +17,4 @@ from ._merl import (
 )
 from ._npz import read_npz as read_npz, write_npz as write_npz
 from ._pbrt import read_pbrt_brdf as read_pbrt_brdf, spectral_to_rgb as spectral_to_rgb
+from ._rgl import RglTable as RglTable, load_rgl as load_rgl, read_rgl as read_rgl

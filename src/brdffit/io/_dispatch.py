@@ -9,9 +9,16 @@ from ._csv import read_csv, write_csv
 from ._merl import load_merl, save_merl
 from ._npz import read_npz, write_npz
 from ._pbrt import read_pbrt_brdf
+from ._rgl import load_rgl
 
 #: Extension -> reader. Each reader takes the path and keyword-only options.
-READERS = {".csv": read_csv, ".binary": load_merl, ".brdf": read_pbrt_brdf, ".npz": read_npz}
+READERS = {
+    ".csv": read_csv,
+    ".binary": load_merl,
+    ".brdf": read_pbrt_brdf,
+    ".npz": read_npz,
+    ".bsdf": load_rgl,
+}
 #: Extension -> writer ``(obj, path)``.
 WRITERS = {".csv": write_csv, ".binary": save_merl, ".npz": write_npz}
 
@@ -28,8 +35,11 @@ def load(path, **options):
       ``table=False`` (``True`` returns a :class:`brdffit.MerlTable`).
     - ``.brdf`` (pbrt/Cornell spectral): option ``channels="rgb"`` or ``"spectral"``.
     - ``.npz`` (lossless cache of :class:`brdffit.Samples`): no options.
+    - ``.bsdf`` (RGL-EPFL isotropic RGB tables): options ``n=20000`` direction pairs,
+      uniform over the hemisphere pair, ``seed=0``, ``clip=True``, and ``table=False``
+      (``True`` returns a :class:`brdffit.RglTable`).
 
-    Returns :class:`brdffit.Samples` (or a ``MerlTable`` with ``table=True``).
+    Returns :class:`brdffit.Samples` (or a ``MerlTable``/``RglTable`` with ``table=True``).
 
     Raises:
         FormatError: the file is malformed; the message names the file and the
