@@ -21,10 +21,28 @@ from ._models import (
     AbstractBRDF as AbstractBRDF,
     BlinnPhong as BlinnPhong,
     CookTorrance as CookTorrance,
+    CoupledCookTorrance as CoupledCookTorrance,
+    Geometry as Geometry,
     Lambert as Lambert,
     Phong as Phong,
 )
 from ._ngan import ngan2005 as ngan2005
+from ._parameters import (
+    Above as Above,
+    Constraint as Constraint,
+    Interval as Interval,
+    IorFromF0 as IorFromF0,
+    NonNegative as NonNegative,
+    Param as Param,
+    Positive as Positive,
+    parameter as parameter,
+)
+from ._registry import (
+    model_class as model_class,
+    model_from_dict as model_from_dict,
+    model_names as model_names,
+    register_model as register_model,
+)
 from ._samples import SampleMeta as SampleMeta, Samples as Samples
 from ._terms import (
     beckmann_d as beckmann_d,
@@ -36,7 +54,12 @@ from ._terms import (
     vcavity_g as vcavity_g,
 )
 from ._version import __version__ as __version__
-from .fit import FitResult as FitResult, fit as fit, fit_many as fit_many
+from .fit import (
+    FitResult as FitResult,
+    FitWarning as FitWarning,
+    fit as fit,
+    fit_many as fit_many,
+)
 from .io import (
     FormatError as FormatError,
     RglTable as RglTable,

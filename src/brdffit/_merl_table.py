@@ -35,7 +35,7 @@ from jax import Array
 from jax.typing import ArrayLike
 
 from ._frame import dirs_to_half_diff, half_diff_to_dirs
-from ._models import AbstractBRDF, directions
+from ._models import directions
 
 #: Cells along ``(theta_h, theta_d, phi_d)``.
 MERL_SHAPE = (90, 90, 180)
@@ -179,10 +179,11 @@ def _lookup(table: Array, wi: Array, wo: Array) -> Array:
     return jnp.where(valid[..., None], vals, 0.0)
 
 
-class MerlTable(AbstractBRDF):
+class MerlTable(eqx.Module):
     """A measured BRDF on the MERL grid, evaluated by nearest-cell lookup in JAX.
 
-    Called like every model: ``table(wi, wo)`` with local-frame unit vectors
+    A measured table, not a model with parameters: called like every model,
+    ``table(wi, wo)`` with local-frame unit vectors
     ``(..., 3)`` returns ``f`` in sr^-1, shape ``(..., 3)`` (R, G, B), without the
     cosine. ``f = 0`` where ``cos theta_i <= 0`` or ``cos theta_o <= 0`` and in
     invalid cells (any channel negative). Jittable and vmappable; piecewise
@@ -223,12 +224,6 @@ class MerlTable(AbstractBRDF):
         wi, wo = directions(wi, wo)
         return _lookup(self.table, wi, wo)
 
-    def channels_first(self, wi: ArrayLike, wo: ArrayLike) -> Array:
-        """``f(wi, wo)`` with the channel axis first, shape ``(3, ...)``."""
-        return jnp.moveaxis(self(wi, wo), -1, 0)
-
-    def _eval(self, g):  # pragma: no cover - __call__ is overridden; lookup needs full vectors
-        raise NotImplementedError("MerlTable evaluates in __call__.")
 
 
 __all__ = [

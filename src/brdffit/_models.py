@@ -415,9 +415,8 @@ class BlinnPhong(AbstractBRDF):
 class _CookTorranceLobe(AbstractBRDF):
     """What both Cook-Torrance forms share: D, G, F and their static options."""
 
-    m: eqx.AbstractVar[Array]
-    distribution: eqx.AbstractVar[str]
-    fresnel: eqx.AbstractVar[str]
+    # subclasses declare m, distribution and fresnel (declared here, they would come
+    # first in the dataclass field order and change the positional signature)
     channels_independent: ClassVar[bool] = True
 
     def __check_init__(self):

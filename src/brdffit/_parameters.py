@@ -44,6 +44,7 @@ import dataclasses
 from dataclasses import dataclass
 
 import equinox as eqx
+import jax
 import jax.numpy as jnp
 import numpy as np
 from jax import Array
@@ -209,7 +210,8 @@ class IorFromF0(Constraint):
 
 
 def _sigmoid(u):
-    return 1.0 / (1.0 + jnp.exp(-u))
+    # jax.nn.sigmoid: finite value and derivative for any u (1/(1 + exp(-u)) is not)
+    return jax.nn.sigmoid(u)
 
 
 def _eta_from_f0(f0: float) -> float:

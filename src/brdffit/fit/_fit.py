@@ -40,6 +40,7 @@ from ._guess import grid_subset, pick_starts
 from ._layout import Layout
 from ._metrics import check_metric
 from ._result import FitResult
+from ._uncertainty import correlation, covariances
 from ._solve import PROGRAMS, SolveConfig, check_solver, guess_fn, solve_fn, to_host
 
 _COVARIANCES = ("sandwich", "classic")
@@ -384,7 +385,12 @@ def _message(result, converged: bool) -> str:
 def make_result(problem: Problem, out: dict, seconds: float, compile_seconds: float):
     """A :class:`FitResult` from the host outputs of one compiled solve."""
     layout = problem.config.layout
-    flat = {k: out[k] for k in ("values", "stderr_sandwich", "stderr_classic")}
+    cov_s, cov_c = covariances(out["rss"], out["jtj"], out["meat"], out["transform"], out["n_res"])
+    flat = {
+        "values": out["values"],
+        "stderr_sandwich": np.sqrt(np.abs(np.diag(cov_s))),
+        "stderr_classic": np.sqrt(np.abs(np.diag(cov_c))),
+    }
     rows = {k: layout.unravel(np.asarray(v, np.float64)) for k, v in flat.items()}
     model = problem.template.replace(
         **{n: jnp.asarray(v) for n, v in rows["values"].items()}
@@ -413,7 +419,7 @@ def make_result(problem: Problem, out: dict, seconds: float, compile_seconds: fl
         free=layout.names,
         stderr_sandwich=sandwich,
         stderr_classic=classic,
-        correlation=np.asarray(out["correlation"], np.float64),
+        correlation=correlation(cov_s),
         cost=float(out["cost"]),
         start_costs=np.asarray(out["start_costs"], np.float64),
         channels=problem.channels,

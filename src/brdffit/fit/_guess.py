@@ -38,6 +38,8 @@ from ._metrics import residual
 from ._residual import model_values
 
 _GRID_BRIGHT, _GRID_STRIDED = 1024, 3072
+#: Grid points evaluated together (vectorised); more would leave the cache.
+_BATCH = 8
 
 
 def grid_subset(values: np.ndarray, weight: np.ndarray) -> np.ndarray:
@@ -66,6 +68,29 @@ def _metric_weight(metric: str, values, cos_i, weight):
     raise ValueError(metric)
 
 
+def _spd_solve(a, b):
+    """``a^-1 b`` for a small symmetric positive definite ``a``: Cholesky, unrolled.
+
+    Written out element by element (the size is static and tiny), so that under
+    ``vmap`` over channels, subsets and grid points it is plain vectorised arithmetic.
+    """
+    n = a.shape[-1]
+    tiny = jnp.finfo(a.dtype).tiny
+    low = [[None] * n for _ in range(n)]
+    for j in range(n):
+        d = jnp.sqrt(jnp.maximum(a[j, j] - sum(low[j][k] ** 2 for k in range(j)), tiny))
+        low[j][j] = d
+        for i in range(j + 1, n):
+            low[i][j] = (a[i, j] - sum(low[i][k] * low[j][k] for k in range(j))) / d
+    z = []
+    for i in range(n):  # L z = b
+        z.append((b[i] - sum(low[i][k] * z[k] for k in range(i))) / low[i][i])
+    x = [None] * n
+    for i in reversed(range(n)):  # L^T x = z
+        x[i] = (z[i] - sum(low[k][i] * x[k] for k in range(i + 1, n))) / low[i][i]
+    return jnp.stack(x)
+
+
 def _nnls(a, b):
     """``argmin_{x >= 0} x^T a x - 2 b^T x`` for small ``a`` (L x L), by trying every subset."""
     n = a.shape[-1]
@@ -76,7 +101,7 @@ def _nnls(a, b):
         mask = jnp.asarray(mask, a.dtype)
         outer = mask[:, None] * mask[None, :]
         sub = a * outer + jnp.diag(1.0 - mask) + ridge * jnp.eye(n, dtype=a.dtype)
-        x = jnp.linalg.solve(sub, b * mask) * mask
+        x = _spd_solve(sub, b * mask) * mask
         ok = jnp.all(x >= 0) & jnp.all(jnp.isfinite(x))
         cost = x @ a @ x - 2.0 * b @ x
         return x, jnp.where(ok, cost, jnp.inf)
@@ -140,7 +165,7 @@ def grid_search(template, data: dict, metric: str, gridded: tuple[str, ...], lin
         scores, solved = jax.tree_util.tree_map(lambda a: a[None], point(0))
     else:
         # one grid point after another: (G, n) intermediates would not stay in cache
-        scores, solved = jax.lax.map(point, jnp.arange(n_points))
+        scores, solved = jax.lax.map(point, jnp.arange(n_points), batch_size=_BATCH)
     return grid, scores, {n: solved[:, j] for j, n in enumerate(linear)}
 
 

@@ -2,13 +2,15 @@
 
 One jitted program per :class:`SolveConfig` and input shape:
 
-1. **Explore.** With several starts, all of them take up to ``explore_steps`` solver
-   steps together (``jax.vmap`` over ``optx.least_squares``), and the one with the
-   lowest cost is kept. This keeps the batched work at ``S * explore_steps`` steps
-   instead of ``S * max_steps`` while every start still competes.
-2. **Finish.** The kept start runs to convergence (up to ``max_steps`` more steps).
-3. **Summary.** At the solution: the covariances (from per-channel Gram matrices of
-   one linearisation, :func:`~brdffit.fit._solver.channel_normal`), the RMSE per
+1. **Explore.** With several starts (from the guess's grid search,
+   :mod:`~brdffit.fit._guess`), all of them take up to ``explore_steps`` solver steps
+   together (``jax.vmap`` over ``optx.least_squares``), and the one with the lowest
+   cost is kept. A vmapped while-loop runs every start until the slowest stops, so
+   running them all to convergence cost several times more (starts far from a
+   minimum took 40-55 steps where the kept one took 10).
+2. **Finish.** The kept start runs to convergence (``optx.least_squares`` again).
+3. **Summary.** At the solution: the pieces of the covariances (per-channel Gram
+   matrices of one linearisation, :func:`~brdffit.fit._solver.channel_normal`), the RMSE per
    channel in sr^-1 and in the metric's units, the costs and optimistix's result.
 
 The programs are compiled ahead of time (``jit(...).lower(...).compile()``) and kept
@@ -31,7 +33,6 @@ from ._guess import grid_search
 from ._layout import Layout
 from ._residual import model_values, residual_fn, with_scale
 from ._solver import LevenbergMarquardt, channel_normal
-from ._uncertainty import covariances
 
 #: Solver names (``fit(solver=...)``, ``--solver``) and what each is built from.
 SOLVERS = ("levenberg-marquardt", "dogleg", "gauss-newton")
@@ -87,33 +88,32 @@ def _solve(config: SolveConfig, y0s, template, data) -> dict:
     solver = make_solver(config)
     args = (template, data)
 
-    def least_squares(y0, steps):
-        return optx.least_squares(fn, solver, y0, args, max_steps=steps, throw=False)
+    def least_squares(y0, max_steps):
+        # the solution's arrays only: its state holds jaxprs, which vmap cannot return
+        sol = optx.least_squares(fn, solver, y0, args, max_steps=max_steps, throw=False)
+        return sol.value, sol.stats["num_steps"], sol.result
 
-    n_starts = y0s.shape[0]
     explore = min(config.explore_steps, config.max_steps)
-    if n_starts > 1 and explore > 0:
-        sols = jax.vmap(lambda y0: least_squares(y0, explore))(y0s)
-        costs = jax.vmap(lambda y: _cost(fn, y, args))(sols.value)
+    if y0s.shape[0] > 1 and explore > 0:
+        ys, steps, _ = jax.vmap(lambda y0: least_squares(y0, explore))(y0s)
+        costs = jax.vmap(lambda y: _cost(fn, y, args))(ys)
         best = jnp.argmin(jnp.where(jnp.isfinite(costs), costs, jnp.inf))
-        y_start, steps0 = sols.value[best], sols.stats["num_steps"][best]
+        y_start, steps0 = ys[best], steps[best]
     else:
-        y_start, steps0, costs = y0s[0], jnp.asarray(0), None
-    sol = least_squares(y_start, config.max_steps)
-    y = sol.value
+        y_start, steps0, costs = y0s[0], 0, None
+    y, steps, result = least_squares(y_start, config.max_steps)
+    steps = steps + steps0
     r, lin = jax.linearize(lambda v: fn(v, args), y)
     cost = 0.5 * jnp.sum(r * r)
     costs = cost[None] if costs is None else costs
-    return _summary(config, y, r, lin, template, data, sol, steps0, cost, costs)
+    return _summary(config, y, r, lin, template, data, result, steps, cost, costs)
 
 
-def _summary(config, y, r, lin, template, data, sol, steps0, cost, costs) -> dict:
+def _summary(config, y, r, lin, template, data, result, steps, cost, costs) -> dict:
     layout = config.layout
     p = layout.size
     channels = layout.channel_index() if layout.independent else tuple((j,) for j in range(p))
     jtj, _, meat = channel_normal(channels, lin, r, p, sandwich=True)
-    n_res = jnp.sum(data["weight"] > 0) * data["values"].shape[0]
-    cov_s, cov_c = covariances(r, jtj, meat, jax.jacfwd(layout.flat_physical)(y), n_res)
 
     # fit quality per channel over samples with weight, in sr^-1 and in the metric's units
     # (from the solver's residuals: scaled, weighted, zero where the weight is)
@@ -126,24 +126,20 @@ def _summary(config, y, r, lin, template, data, sol, steps0, cost, costs) -> dic
     return {
         "y": y,
         "values": layout.flat_physical(y),
-        "stderr_sandwich": jnp.sqrt(jnp.abs(jnp.diag(cov_s))),
-        "stderr_classic": jnp.sqrt(jnp.abs(jnp.diag(cov_c))),
-        "correlation": _correlation(cov_s),
+        # the covariances' pieces, for the host (see _uncertainty)
+        "jtj": jtj,
+        "meat": meat,
+        "transform": jax.jacfwd(layout.flat_physical)(y),
+        "rss": jnp.sum(r * r),
+        "n_res": jnp.sum(data["weight"] > 0) * data["values"].shape[0],
         "rmse": rmse,
         "rmse_metric": rmse_metric,
         "cost": cost * data["scale"] ** 2,
         "start_costs": costs * data["scale"] ** 2,
-        "converged": sol.result == optx.RESULTS.successful,
-        "steps": steps0 + sol.stats["num_steps"],
-        "result": sol.result,
+        "converged": result == optx.RESULTS.successful,
+        "steps": steps,
+        "result": result,
     }
-
-
-def _correlation(cov):
-    d = jnp.sqrt(jnp.abs(jnp.diag(cov)))
-    ok = d > 0
-    inv = jnp.where(ok, 1.0 / jnp.where(ok, d, 1.0), 0.0)
-    return cov * inv[:, None] * inv[None, :]
 
 
 def solve_fn(config: SolveConfig):

@@ -14,8 +14,11 @@ MINPACK's ``lmpar`` does: ``query`` (once per accepted point) forms ``J^T J`` an
 ``J^T r``; ``step`` (once per trust-region radius) adds ``lambda I`` and solves the
 ``p x p`` system by Cholesky. Where the model's channels are independent it forms
 ``J^T J`` from per-channel Gram matrices (:func:`channel_normal`). Normal equations
-square the condition number of ``J``; the columns are scaled to unit norm first
-(Jacobi preconditioning), which keeps float32 fits well conditioned too.
+square the condition number of ``J``; they are solved with the columns scaled to unit
+norm (Jacobi preconditioning, which leaves the step unchanged), so that float32 fits
+stay well conditioned too. The damping stays ``lambda I`` in the solver's coordinates,
+as optimistix's: in scaled coordinates (Marquardt's form) a parameter whose effect
+vanishes at its bound, such as a ``kd`` of 1e-6, took steps of thousands in ``u``.
 
 **Two stops at a minimum resolved to rounding.** optimistix stops when a step changes
 both ``y`` and the residuals by less than ``atol + rtol |.|`` (its Cauchy criterion),
@@ -121,8 +124,8 @@ class NormalDescent(optx.AbstractDescent):
 
     ``y`` must be a flat vector. ``lambda = 1 / step_size``; a step size at or below the
     dtype's epsilon gives a zero step, as in optimistix's ``damped_newton_step``. The
-    system is solved in columns scaled to unit norm, so ``lambda`` damps every
-    parameter alike. See the module docstring for the zero steps.
+    system is solved in columns scaled to unit norm (see the module docstring, also for
+    the zero steps).
 
     Attributes:
         channels: ``channels[a][c]``, the coordinate of parameter ``a`` that channel ``c``
@@ -171,9 +174,9 @@ class NormalDescent(optx.AbstractDescent):
         dtype = state.jtj.dtype
         ok = step_size > jnp.finfo(step_size.dtype).eps
         damping = jnp.where(ok, 1.0 / jnp.where(ok, step_size, 1.0), 1.0).astype(dtype)
-        p = state.jtr.shape[0]
-        solution = cholesky_solve(state.jtj + damping * jnp.eye(p, dtype=dtype), state.jtr)
-        delta = -solution / state.scale
+        # lambda I in the solver's coordinates is lambda / scale^2 on the scaled diagonal
+        damped = state.jtj + jnp.diag(damping / (state.scale * state.scale))
+        delta = -cholesky_solve(damped, state.jtr) / state.scale
         finite = jnp.all(jnp.isfinite(delta))
         # MINPACK's xtol: a step below the solver's tolerance is not taken (module doc)
         tiny = self.norm(jnp.abs(delta) / (self.atol + self.rtol * jnp.abs(state.y))) < 1

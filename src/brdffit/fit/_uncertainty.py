@@ -25,47 +25,51 @@ blue; a pseudo-inverse, which drops such a direction, gave 7e-40). Only where th
 fails (a parameter that no residual depends on, such as the ``kd`` of a channel that is
 zero everywhere) is the pseudo-inverse used instead, and that parameter's standard
 error is then 0, not a failure: read it as undetermined.
+
+The ``p x p`` algebra runs on the host in numpy, from the compiled solve's ``J^T J``
+and ``J^T diag(r^2) J``: in the compiled program the pseudo-inverse's branch alone
+doubled the compile time of a fit.
 """
 
 from __future__ import annotations
 
-import jax
-import jax.numpy as jnp
-import jax.scipy.linalg as jsl
+import numpy as np
 
 
-def inverse(jtj):
-    """``(J^T J)^{-1}`` by Cholesky; the pseudo-inverse where the factor fails (singular).
-
-    See the module docstring. The factor and two triangular solves of the ``p x p``
-    matrix also take a fifth of the time of ``pinv``'s eigendecomposition (measured on
-    the CPU at ``p = 8``: 5 against 26 us).
-    """
-    factor = jnp.linalg.cholesky(jtj)
-    regular = jnp.all(jnp.isfinite(factor))
-    eye = jnp.eye(jtj.shape[0], dtype=jtj.dtype)
-    return jax.lax.cond(
-        regular,
-        lambda: jsl.cho_solve((factor, True), eye),
-        lambda: jnp.linalg.pinv(jtj, hermitian=True),
-    )
+def inverse(jtj: np.ndarray) -> np.ndarray:
+    """``(J^T J)^{-1}`` by Cholesky; the pseudo-inverse where the factor fails (singular)."""
+    try:
+        factor = np.linalg.cholesky(jtj)
+    except np.linalg.LinAlgError:
+        return np.linalg.pinv(jtj, hermitian=True)
+    inv_factor = np.linalg.inv(factor)
+    return inv_factor.T @ inv_factor
 
 
-def covariances(r, jtj, meat, transform_jac, n_res):
-    """``(sandwich, classic)`` covariance matrices in physical units.
+def covariances(rss: float, jtj, meat, transform_jac, n_res: int):
+    """``(sandwich, classic)`` covariance matrices in physical units (host, float64).
 
     Args:
-        r: ``(n,)`` residuals at the solution.
+        rss: ``r^T r`` of the residuals at the solution.
         jtj: ``(p, p)`` normal matrix ``J^T J`` of the residual Jacobian ``J`` in
             unconstrained coordinates.
         meat: ``(p, p)`` ``J^T diag(r^2) J``.
         transform_jac: ``(q, p)`` Jacobian of the physical parameters.
         n_res: number of residuals that carry weight (padding excluded).
     """
+    jtj, meat, t = (np.asarray(a, np.float64) for a in (jtj, meat, transform_jac))
+    if not (np.all(np.isfinite(jtj)) and np.all(np.isfinite(meat))):
+        nan = np.full((t.shape[0], t.shape[0]), np.nan)
+        return nan, nan
     bread = inverse(jtj)
     cov_sandwich = bread @ meat @ bread
     p = jtj.shape[0]
-    s2 = jnp.sum(r * r) / jnp.maximum(n_res - p, 1)
-    cov_classic = bread * s2
-    t = transform_jac
+    cov_classic = bread * (float(rss) / max(int(n_res) - p, 1))
     return t @ cov_sandwich @ t.T, t @ cov_classic @ t.T
+
+
+def correlation(cov: np.ndarray) -> np.ndarray:
+    """The correlation matrix of a covariance (0 where a variance is 0)."""
+    d = np.sqrt(np.abs(np.diag(cov)))
+    inv = np.divide(1.0, d, out=np.zeros_like(d), where=d > 0)
+    return cov * inv[:, None] * inv[None, :]

@@ -26,7 +26,6 @@ from .._merl_table import (
     cell_centre_dirs,
     model_to_table,
 )
-from .._models import AbstractBRDF
 from .._samples import SampleMeta, Samples
 from ._errors import FormatError
 
@@ -115,13 +114,13 @@ def save_merl(obj, path) -> None:
     """
     if isinstance(obj, MerlTable):
         table = np.asarray(obj.table)
-    elif isinstance(obj, AbstractBRDF):
-        table = model_to_table(obj)
     elif isinstance(obj, Samples):
         raise ValueError(
             "`save(samples, '.binary')`: a MERL file is a full grid; save a model or a MerlTable "
             "there, and samples as .csv or .npz."
         )
+    elif callable(obj):  # any model, or another measured table
+        table = model_to_table(obj)
     else:
         table = obj
     write_merl(table, path)
