@@ -41,11 +41,15 @@ from .io import (
     FormatError as FormatError,
     RglTable as RglTable,
     load as load,
+    load_obj as load_obj,
+    read_exr as read_exr,
     read_merl as read_merl,
     read_rgl as read_rgl,
     save as save,
     spectral_to_rgb as spectral_to_rgb,
+    write_exr as write_exr,
     write_merl as write_merl,
+    write_png as write_png,
 )
 from .render import (
     AmbientLight as AmbientLight,
@@ -65,12 +69,8 @@ from .render import (
     flat_shading as flat_shading,
     gouraud_shading as gouraud_shading,
     icosphere as icosphere,
-    load_obj as load_obj,
     newell_normal as newell_normal,
     phong_shading as phong_shading,
-    read_exr as read_exr,
     render as render,
     uv_sphere as uv_sphere,
-    write_exr as write_exr,
-    write_png as write_png,
 )
