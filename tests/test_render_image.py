@@ -1,27 +1,10 @@
-"""Image files: EXR round trip, sRGB PNG encoding, the comparison sheet."""
+"""The sRGB encoding, the relative-error map and the comparison sheet."""
 
 import numpy as np
 import pytest
 
 import brdffit as bf
-from brdffit.render._image import relative_error, to_srgb8
-
-
-def test_exr_round_trip_is_bit_exact(tmp_path):
-    rng = np.random.default_rng(0)
-    scale = 10.0 ** rng.integers(-30, 30, (17, 23, 3))
-    img = (rng.normal(size=(17, 23, 3)) * scale).astype(np.float32)
-    img[0, 0] = [0.0, -0.0, np.float32(1e-40)]  # zero, negative zero, a subnormal
-    path = bf.write_exr(tmp_path / "x.exr", img)
-    back = bf.read_exr(path)
-    assert back.dtype == np.float32 and back.shape == img.shape
-    assert np.array_equal(back.view(np.uint32), img.view(np.uint32))
-
-
-def test_exr_grey_image_fills_rgb(tmp_path):
-    img = np.linspace(0, 1, 12, dtype=np.float32).reshape(3, 4, 1)
-    back = bf.read_exr(bf.write_exr(tmp_path / "g.exr", img))
-    assert np.array_equal(back, np.repeat(img, 3, axis=-1))
+from brdffit.render import comparison_figure, relative_error, to_srgb8
 
 
 def test_srgb_encoding_and_exposure():
@@ -33,17 +16,6 @@ def test_srgb_encoding_and_exposure():
     assert np.array_equal(to_srgb8(lin, exposure=1.0), to_srgb8(2 * lin))
 
 
-def test_png_is_written(tmp_path):
-    from matplotlib.image import imread
-
-    img = np.zeros((8, 8, 3))
-    img[:, 4:] = 1.0
-    path = bf.write_png(tmp_path / "x.png", img)
-    back = imread(path)
-    assert back.shape[:2] == (8, 8)
-    assert np.all(back[:, :4, :3] == 0.0) and np.all(back[:, 4:, :3] == 1.0)
-
-
 def test_relative_error_and_sheet(tmp_path):
     meas = np.zeros((8, 8, 3))
     meas[2:6, 2:6] = 0.5
@@ -51,9 +23,45 @@ def test_relative_error_and_sheet(tmp_path):
     rel = relative_error(meas, fit)
     assert np.all(np.isnan(rel[0]))  # background of both images
     np.testing.assert_allclose(rel[2:6, 2:6], 0.1, rtol=1e-12)
-    stats = bf.comparison_sheet(tmp_path / "sheet.png", meas, fit)
+    stats = bf.comparison_sheet(meas, fit, tmp_path / "sheet.png")
+    assert stats["path"] == str(tmp_path / "sheet.png")
     assert stats["rel_rms"] == pytest.approx(0.1, rel=1e-12)
     with open(stats["path"], "rb") as fh:
         assert fh.read(8) == b"\x89PNG\r\n\x1a\n"
     with pytest.raises(ValueError, match="shape"):
         relative_error(meas, fit[:4])
+
+
+def _overlap(a, b) -> bool:
+    return a.x0 < b.x1 and b.x0 < a.x1 and a.y0 < b.y1 and b.y0 < a.y1
+
+
+@pytest.mark.parametrize(
+    "titles",
+    [
+        ("measured", "fitted"),
+        # brdffit compare's titles for long file names; these overlapped before (issue 14)
+        (
+            "measured: gold-metallic-paint-measured-in-2003.binary",
+            "fit: gold-metallic-paint-cook-torrance-beckmann-fit.json",
+        ),
+        ("measured:" + "x" * 120, "fit:" + "y" * 120),  # one long word each
+    ],
+)
+def test_sheet_titles_do_not_overlap_regression(titles):
+    img = np.full((32, 32, 3), 0.25)
+    fig = comparison_figure(img, img * 1.2, titles=titles, suptitle="a suptitle")
+    fig.canvas.draw()  # Agg
+    renderer = fig.canvas.get_renderer()
+    axes = [ax for ax in fig.axes if ax.get_title()]
+    assert len(axes) == 3
+    boxes = [ax.title.get_window_extent(renderer) for ax in axes]
+    boxes.append(fig._suptitle.get_window_extent(renderer))
+    for i in range(len(boxes)):
+        for j in range(i + 1, len(boxes)):
+            assert not _overlap(boxes[i], boxes[j]), (i, j, boxes[i], boxes[j])
+    for ax, box in zip(axes, boxes, strict=False):
+        assert box.width <= ax.get_window_extent(renderer).width + 1e-9
+    # every character of each title is still there, only split into lines
+    for ax, want in zip(axes[:2], titles, strict=True):
+        assert ax.get_title().replace("\n", "").replace(" ", "") == want.replace(" ", "")

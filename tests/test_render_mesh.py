@@ -1,4 +1,4 @@
-"""Meshes: Newell normals, Gouraud vertex normals, spheres, OBJ files, bad input."""
+"""Meshes: Newell normals, Gouraud vertex normals, spheres, bad input (OBJ files: test_io_obj)."""
 
 import numpy as np
 import pytest
@@ -56,43 +56,6 @@ def test_icosphere_counts_and_sphere():
     v = np.asarray(mesh.vertices) - [1.0, 2.0, 3.0]
     assert_allclose(np.linalg.norm(v, axis=1), np.full(len(v), 2.0), rtol=1e-12)
     assert mesh.sphere == ((1.0, 2.0, 3.0), 2.0)
-
-
-def test_load_obj_all_face_forms(tmp_path):
-    path = tmp_path / "quad.obj"
-    path.write_text(
-        "# a unit square as a quad and a triangle, all index forms\n"
-        "v 0 0 0\nv 1 0 0\nv 1 1 0\nv 0 1 0\nv 2 0 0\n"
-        "vt 0 0\nvn 0 0 1\n"
-        "f 1/1/1 2/1/1 3/1/1 4/1/1\n"  # quad -> two triangles (fan)
-        "f 2//1 5//1 -3//1\n"  # negative index: -3 is vertex 3
-    )
-    mesh = bf.load_obj(path)
-    assert mesh.n_faces == 3
-    assert np.asarray(mesh.faces).tolist() == [[0, 1, 2], [0, 2, 3], [1, 4, 2]]
-    assert_allclose(np.asarray(mesh.normals), np.tile([0.0, 0.0, 1.0], (5, 1)), rtol=0, atol=0)
-    assert mesh.sphere is None
-
-
-def _obj(tmp_path, text):
-    p = tmp_path / "bad.obj"
-    p.write_text(text)
-    return p
-
-
-@pytest.mark.parametrize(
-    "text, line, words",
-    [
-        ("v 0 0 0\nv 1 0 0\nv 2 0 0\nf 1 2 3\n", 4, "degenerate"),
-        ("v 0 0 0\nv nan 0 0\nv 0 1 0\nf 1 2 3\n", 2, "non-finite"),
-        ("v 0 0 0\nv 1 0 0\nv 0 1 0\nf 1 2 4\n", 4, "out of range"),
-        ("v 0 0 0\nv 1 0\n", 2, "needs 3"),
-    ],
-)
-def test_load_obj_bad_input_names_file_and_line(tmp_path, text, line, words):
-    p = _obj(tmp_path, text)
-    with pytest.raises(ValueError, match=rf"bad\.obj:{line}:.*{words}"):
-        bf.load_obj(p)
 
 
 def test_make_mesh_bad_input():

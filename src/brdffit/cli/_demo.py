@@ -85,13 +85,13 @@ def run(args) -> int:
     images = {}
     for name, model in (("truth", truth), ("fit", result.model)):
         img = np.asarray(bf.render(model, "phong", size=args.size, dtype=np.float32))
-        bf.write_exr(out(f"{name}.exr"), img)
-        bf.write_png(out(f"{name}.png"), img, exposure=args.exposure)
+        bf.write_exr(img, out(f"{name}.exr"))
+        bf.write_png(img, out(f"{name}.png"), exposure=args.exposure)
         images[name] = img
     sheet = bf.comparison_sheet(
-        out("compare.png"),
         images["truth"],
         images["fit"],
+        out("compare.png"),
         titles=("truth", "fit"),
         exposure=args.exposure,
         suptitle=f"{mat.name}: synthetic truth vs fitted Cook-Torrance",

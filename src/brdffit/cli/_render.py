@@ -93,16 +93,19 @@ def render_args(model, args):
     import numpy as np
 
     import brdffit as bf
-    from brdffit.render._render import build_mesh
 
     if args.size <= 0:
         raise ValueError(f"--size must be a positive integer, got {args.size}.")
     scene = bf.default_scene(light_dir=_light_dir(args.light_dir))
     if args.shading == "exact":
         mesh = bf.uv_sphere(2)  # exact ray-casts the analytic unit sphere behind it
+    elif args.mesh.lower().endswith(".obj"):
+        mesh = bf.load_obj(args.mesh)
     else:
-        mesh = build_mesh(args.mesh, args.tessellation)
-    image = bf.render(model, args.shading, mesh, size=args.size, scene=scene)
+        mesh = args.mesh  # a sphere's name; bf.render refuses any other
+    image = bf.render(
+        model, args.shading, mesh, tessellation=args.tessellation, size=args.size, scene=scene
+    )
     return np.asarray(image, np.float32)
 
 
@@ -111,10 +114,10 @@ def run(args) -> int:
 
     model = load_source(args.source)
     image = render_args(model, args)
-    out = bf.write_exr(args.out, image)
+    out = bf.write_exr(image, args.out)
     print(f"wrote {out} ({args.size}x{args.size}, {args.shading} shading, linear float32 RGB)")
     if args.png:
-        png = bf.write_png(args.png, image, exposure=args.exposure)
+        png = bf.write_png(image, args.png, exposure=args.exposure)
         print(f"wrote {png} (sRGB, exposure {args.exposure:+g} EV)")
     sys.stdout.flush()
     return 0

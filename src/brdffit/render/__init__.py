@@ -1,8 +1,11 @@
-"""The software shading path: meshes, cameras, lights, a tiled rasterizer, shaders, images.
+"""The software shading path: meshes, cameras, lights, a tiled rasterizer, shaders, sheets.
 
-Public names are re-exported from :mod:`brdffit`; see ``notes/README_render.md``.
+The main names are re-exported from :mod:`brdffit`; the README's rendering section
+documents the default scene and the shading modes. Image and OBJ files are read
+and written by :mod:`brdffit.io`.
 """
 
+from .._srgb import to_srgb8 as to_srgb8
 from ._camera import (
     OrthographicCamera as OrthographicCamera,
     PerspectiveCamera as PerspectiveCamera,
@@ -14,12 +17,9 @@ from ._fidelity import (
     fidelity_scene as fidelity_scene,
 )
 from ._image import (
+    comparison_figure as comparison_figure,
     comparison_sheet as comparison_sheet,
-    read_exr as read_exr,
     relative_error as relative_error,
-    to_srgb8 as to_srgb8,
-    write_exr as write_exr,
-    write_png as write_png,
 )
 from ._lights import (
     AmbientLight as AmbientLight,
@@ -30,7 +30,6 @@ from ._mesh import (
     Mesh as Mesh,
     face_normals as face_normals,
     icosphere as icosphere,
-    load_obj as load_obj,
     make_mesh as make_mesh,
     newell_normal as newell_normal,
     uv_sphere as uv_sphere,

@@ -1,91 +1,21 @@
-"""Image files: linear float32 EXR (OpenEXR), sRGB PNG (colour-science), a comparison sheet.
+"""Images for people: the relative-error map and the comparison sheet (matplotlib).
 
 Images are arrays ``(H, W, C)`` of linear radiance, rows top to bottom, with
-``C = 3`` (R, G, B) or ``C = 1`` (grey, written to all three channels). Every
-file is written atomically: to a temporary file beside the target, then
-``os.replace``.
+``C = 3`` (R, G, B) or ``C = 1`` (grey). Image files (EXR, PNG) are read and
+written by :mod:`brdffit.io`; the sheet is written atomically, like them.
 """
 
 from __future__ import annotations
 
 import os
+import textwrap
 
 import numpy as np
 
 from .._atomic import atomic_path
+from .._srgb import as_rgb, to_srgb8
 
-__all__ = ["write_exr", "read_exr", "to_srgb8", "write_png", "relative_error", "comparison_sheet"]
-
-
-def _as_rgb(image, api: str) -> np.ndarray:
-    img = np.asarray(image)
-    if img.ndim == 2:
-        img = img[..., None]
-    if img.ndim != 3 or img.shape[-1] not in (1, 3) or img.shape[0] == 0 or img.shape[1] == 0:
-        raise ValueError(
-            f"`{api}(image)` must have shape (H, W, 3), (H, W, 1) or (H, W), got {img.shape}."
-        )
-    if img.shape[-1] == 1:
-        img = np.repeat(img, 3, axis=-1)
-    return img
-
-
-def _atomic(path, suffix: str, write) -> str:
-    """Call ``write(tmp_path)``, then move the temporary file onto ``path``."""
-    with atomic_path(path, suffix) as tmp:
-        write(tmp)
-    return os.fspath(path)
-
-
-def write_exr(path, image) -> str:
-    """Write linear float32 channels R, G, B (ZIP-compressed, lossless) to ``path``."""
-    import OpenEXR
-
-    img = _as_rgb(image, "write_exr").astype(np.float32)
-    channels = {c: np.ascontiguousarray(img[..., k]) for k, c in enumerate("RGB")}
-    header = {"compression": OpenEXR.ZIP_COMPRESSION, "type": OpenEXR.scanlineimage}
-
-    def write(tmp):
-        with OpenEXR.File(header, channels) as f:
-            f.write(tmp)
-
-    return _atomic(path, ".exr", write)
-
-
-def read_exr(path) -> np.ndarray:
-    """Read the R, G, B channels of an EXR file as float32 ``(H, W, 3)``."""
-    import OpenEXR
-
-    path = os.fspath(path)
-    try:
-        with OpenEXR.File(path, separate_channels=True) as f:
-            ch = f.channels()
-            missing = [c for c in "RGB" if c not in ch]
-            if missing:
-                raise ValueError(f"{path}: EXR has no channel(s) {missing}; found {sorted(ch)}.")
-            return np.stack([np.asarray(ch[c].pixels, np.float32) for c in "RGB"], axis=-1)
-    except RuntimeError as err:  # OpenEXR reports unreadable files as RuntimeError
-        raise ValueError(f"{path}: not a readable EXR file ({err}).") from None
-
-
-def to_srgb8(image, exposure: float = 0.0) -> np.ndarray:
-    """Linear radiance -> 8-bit sRGB: scale by ``2**exposure`` (EV), clip to [0, 1], encode."""
-    import colour
-
-    if not np.isfinite(exposure):
-        raise ValueError(f"`exposure` must be finite (EV), got {exposure!r}.")
-    img = _as_rgb(image, "to_srgb8").astype(np.float64)
-    lin = np.clip(np.nan_to_num(img * 2.0**exposure, nan=0.0), 0.0, 1.0)
-    enc = colour.cctf_encoding(lin, function="sRGB")  # IEC 61966-2-1 transfer function
-    return np.round(np.asarray(enc) * 255.0).astype(np.uint8)
-
-
-def write_png(path, image, exposure: float = 0.0) -> str:
-    """Write an sRGB-encoded 8-bit PNG of a linear image; ``exposure`` in EV (``x 2**EV``)."""
-    from matplotlib.image import imsave
-
-    rgb = to_srgb8(image, exposure)
-    return _atomic(path, ".png", lambda tmp: imsave(tmp, rgb, format="png"))
+__all__ = ["relative_error", "comparison_figure", "comparison_sheet"]
 
 
 def relative_error(measured, fitted) -> np.ndarray:
@@ -93,9 +23,10 @@ def relative_error(measured, fitted) -> np.ndarray:
 
     NaN where both images are 0 (background); where only ``measured`` is dark the
     denominator is floored at ``1e-3 max|measured|`` so that the map stays finite.
+    Returns ``(H, W)`` float64.
     """
-    m = _as_rgb(measured, "relative_error").astype(np.float64)
-    f = _as_rgb(fitted, "relative_error").astype(np.float64)
+    m = as_rgb(measured, "relative_error").astype(np.float64)
+    f = as_rgb(fitted, "relative_error").astype(np.float64)
     if m.shape != f.shape:
         raise ValueError(f"images differ in shape: measured {m.shape}, fitted {f.shape}.")
     num = np.linalg.norm(f - m, axis=-1)
@@ -106,8 +37,31 @@ def relative_error(measured, fitted) -> np.ndarray:
     return np.where(empty, np.nan, rel)
 
 
-def comparison_sheet(
-    path,
+def _wrap_titles(fig, axes) -> None:
+    """Re-wrap each axes title onto more lines until it is no wider than its axes.
+
+    A title wider than its panel runs into its neighbour's (a long file name in
+    ``brdffit compare``); wrapping keeps every word and the figure size. Wrapped
+    titles are taller, and the constrained layout then shrinks the panels, so the
+    layout is redone until no title changes.
+    """
+    texts = [ax.title.get_text() for ax in axes]
+    chars = [len(t) for t in texts]  # the line length each title is wrapped to
+    for _ in range(4):
+        fig.draw_without_rendering()  # lay the panels out, so that their widths are known
+        renderer = fig.canvas.get_renderer()
+        changed = False
+        for k, ax in enumerate(axes):
+            width = ax.get_window_extent(renderer).width
+            while chars[k] > 4 and ax.title.get_window_extent(renderer).width > width:
+                chars[k] = max(4, int(chars[k] * 0.85))
+                ax.title.set_text(textwrap.fill(texts[k], chars[k]))
+                changed = True
+        if not changed:
+            return
+
+
+def comparison_figure(
     measured,
     fitted,
     *,
@@ -115,26 +69,29 @@ def comparison_sheet(
     titles=("measured", "fitted"),
     max_error: float | None = None,
     suptitle: str | None = None,
-) -> dict:
-    """Draw ``measured | fitted | relative-error heat map`` with a colour bar into one PNG.
+):
+    """The matplotlib ``Figure`` of ``measured | fitted | relative-error heat map``.
 
     Both images are linear radiance of the same shape; the first two panels are
     sRGB-encoded with ``exposure`` (EV). The heat map is :func:`relative_error`,
-    scaled from 0 to ``max_error`` (default: its 99th percentile). Returns
-    ``{"path", "rel_rms", "rel_max"}`` over the pixels lit in either image.
+    scaled from 0 to ``max_error`` (default: its 99th percentile), with a colour
+    bar. A title wider than its panel is wrapped onto several lines. The figure has
+    an Agg canvas; :func:`comparison_sheet` writes it to a PNG.
     """
+    from matplotlib.backends.backend_agg import FigureCanvasAgg
     from matplotlib.figure import Figure
 
     rel = relative_error(measured, fitted)
-    lit = np.isfinite(rel)
-    vals = rel[lit]
+    vals = rel[np.isfinite(rel)]
     vmax = (
         max_error
         if max_error is not None
         else (float(np.percentile(vals, 99)) if vals.size else 1.0)
     )
     vmax = max(vmax, 1e-6)
-    fig = Figure(figsize=(12, 4.2), dpi=100)
+    # constrained layout makes room above the panels for wrapped titles and the suptitle
+    fig = Figure(figsize=(12, 4.2), dpi=100, layout="constrained")
+    FigureCanvasAgg(fig)
     axes = fig.subplots(1, 3)
     for ax, img, title in zip(axes[:2], (measured, fitted), titles, strict=True):
         ax.imshow(to_srgb8(img, exposure), interpolation="nearest")
@@ -147,10 +104,35 @@ def comparison_sheet(
         ax.set_yticks([])
     if suptitle:
         fig.suptitle(suptitle)
-    _atomic(path, ".png", lambda tmp: fig.savefig(tmp, format="png", bbox_inches="tight"))
-    rms = float(np.sqrt(np.mean(vals**2))) if vals.size else 0.0
+    _wrap_titles(fig, axes)
+    return fig
+
+
+def comparison_sheet(
+    measured,
+    fitted,
+    path,
+    *,
+    exposure: float = 0.0,
+    titles=("measured", "fitted"),
+    max_error: float | None = None,
+    suptitle: str | None = None,
+) -> dict:
+    """Write :func:`comparison_figure` of ``measured`` and ``fitted`` to the PNG ``path``.
+
+    The options are :func:`comparison_figure`'s. Returns ``{"path", "rel_rms",
+    "rel_max"}``: the relative error's RMS and maximum over the pixels lit in
+    either image.
+    """
+    fig = comparison_figure(
+        measured, fitted, exposure=exposure, titles=titles, max_error=max_error, suptitle=suptitle
+    )
+    with atomic_path(path, ".png") as tmp:
+        fig.savefig(tmp, format="png", bbox_inches="tight")
+    rel = relative_error(measured, fitted)
+    vals = rel[np.isfinite(rel)]
     return {
         "path": os.fspath(path),
-        "rel_rms": rms,
+        "rel_rms": float(np.sqrt(np.mean(vals**2))) if vals.size else 0.0,
         "rel_max": float(vals.max()) if vals.size else 0.0,
     }

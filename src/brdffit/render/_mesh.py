@@ -1,4 +1,4 @@
-r"""Triangle meshes: spheres, Newell face normals, Gouraud vertex normals, OBJ files.
+r"""Triangle meshes: spheres, Newell face normals, Gouraud vertex normals.
 
 A :class:`Mesh` holds world-space ``vertices (V, 3)``, triangle indices
 ``faces (F, 3)`` (counter-clockwise seen from outside), per-vertex unit
@@ -17,12 +17,11 @@ Face normals come from Newell's method,
 which is exact for planar polygons and gives a robust average plane for
 non-planar ones. Vertex normals are Gouraud's normalised average of the unit
 normals of the adjacent faces, ``n = (n_1 + ... + n_k) / |n_1 + ... + n_k|``;
-for a sphere the analytic choice ``n = (p - c) / r`` is also offered.
+for a sphere the analytic choice ``n = (p - c) / r`` is also offered. OBJ files
+are read by :func:`brdffit.io.load_obj`, which builds its mesh with :func:`make_mesh`.
 """
 
 from __future__ import annotations
-
-import os
 
 import equinox as eqx
 import jax.numpy as jnp
@@ -37,7 +36,6 @@ __all__ = [
     "make_mesh",
     "uv_sphere",
     "icosphere",
-    "load_obj",
 ]
 
 
@@ -289,83 +287,3 @@ def icosphere(
             new += [(a, ab, ca), (b, bc, ab), (cc, ca, bc), (ab, bc, ca)]
         faces = new
     return _finish_sphere(np.array(pts), np.array(faces), c, r, normals, "icosphere", dtype)
-
-
-def _obj_index(token: str, n: int, path, lineno: int) -> int:
-    """One OBJ index (1-based, negative = relative to the end) -> 0-based."""
-    try:
-        i = int(token)
-    except ValueError:
-        raise ValueError(f"{path}:{lineno}: bad index {token!r} in face.") from None
-    if i == 0 or i > n or i < -n:
-        raise ValueError(f"{path}:{lineno}: index {i} out of range (1..{n} defined so far).")
-    return i - 1 if i > 0 else n + i
-
-
-def load_obj(path, *, dtype=None) -> Mesh:
-    """Read a Wavefront OBJ file: ``v``, ``vn`` and ``f`` records (other records are ignored).
-
-    Faces may be ``f a b c``, ``f a/t b/t c/t``, ``f a//n ...`` or ``f a/t/n ...``
-    with 1-based or negative indices; polygons are split into a fan of triangles.
-    When every face vertex names a ``vn`` normal, those normals are used (the last
-    one seen per position); otherwise vertex normals are Gouraud's average.
-    Errors name the file and line.
-    """
-    path = os.fspath(path)
-    verts: list[tuple[float, float, float]] = []
-    vnorms: list[tuple[float, float, float]] = []
-    faces: list[tuple[int, int, int]] = []
-    face_lines: list[int] = []
-    normal_of: dict[int, int] = {}
-    all_have_normals = True
-    with open(path, encoding="utf-8", errors="replace") as fh:
-        for lineno, line in enumerate(fh, 1):
-            parts = line.split("#", 1)[0].split()
-            if not parts:
-                continue
-            key, args = parts[0], parts[1:]
-            if key in ("v", "vn"):
-                if len(args) < 3:
-                    raise ValueError(f"{path}:{lineno}: '{key}' needs 3 numbers, got {args}.")
-                try:
-                    xyz = tuple(float(a) for a in args[:3])
-                except ValueError:
-                    raise ValueError(f"{path}:{lineno}: bad number in {line.strip()!r}.") from None
-                if not all(np.isfinite(xyz)):
-                    raise ValueError(f"{path}:{lineno}: non-finite value in {line.strip()!r}.")
-                (verts if key == "v" else vnorms).append(xyz)
-            elif key == "f":
-                if len(args) < 3:
-                    raise ValueError(f"{path}:{lineno}: a face needs >= 3 vertices, got {args}.")
-                poly = []
-                for tok in args:
-                    fields = tok.split("/")
-                    vi = _obj_index(fields[0], len(verts), path, lineno)
-                    poly.append(vi)
-                    if len(fields) >= 3 and fields[2]:
-                        normal_of[vi] = _obj_index(fields[2], len(vnorms), path, lineno)
-                    else:
-                        all_have_normals = False
-                for k in range(1, len(poly) - 1):  # fan triangulation
-                    faces.append((poly[0], poly[k], poly[k + 1]))
-                    face_lines.append(lineno)
-    if not verts or not faces:
-        raise ValueError(f"{path}: no vertices or no faces found.")
-    v = np.asarray(verts, np.float64)
-    f = np.asarray(faces, np.int64)
-    area2 = np.linalg.norm(newell_normal(v[f]), axis=-1)
-    scale = np.max(np.abs(v)) or 1.0
-    bad = np.flatnonzero(area2 <= 1e-12 * scale * scale)
-    if bad.size:
-        raise ValueError(
-            f"{path}:{face_lines[bad[0]]}: degenerate face (zero area), vertices "
-            f"{(f[bad[0]] + 1).tolist()}; {bad.size} degenerate faces in all."
-        )
-    normals = None
-    if all_have_normals and vnorms and len(normal_of) == len(set(f.ravel().tolist())):
-        vn = vertex_normals(v, f)  # fallback for vertices no face references
-        for vi, ni in normal_of.items():
-            vn[vi] = vnorms[ni]
-        if np.all(np.linalg.norm(vn, axis=-1) > 0):
-            normals = vn
-    return make_mesh(v, f, normals, dtype=dtype, where=path)

@@ -2,43 +2,38 @@
 
 from __future__ import annotations
 
-import os
-
-from ._mesh import Mesh, icosphere, load_obj, uv_sphere
+from ._mesh import Mesh, icosphere, uv_sphere
 from ._scene import Scene
 from ._shading import SHADERS
 
-__all__ = ["render", "build_mesh", "DEFAULT_TESSELLATION"]
+__all__ = ["render", "DEFAULT_TESSELLATION"]
 
 #: Default tessellation per mesh kind: UV-sphere rings, icosphere subdivisions.
 DEFAULT_TESSELLATION = {"uv-sphere": 32, "icosphere": 3}
 
 
-def build_mesh(mesh: Mesh | str | os.PathLike | None = "uv-sphere", tessellation=None) -> Mesh:
-    """A :class:`Mesh` from ``"uv-sphere"``, ``"icosphere"``, an OBJ path, or a Mesh (unchanged).
-
-    ``tessellation`` is the UV-sphere ring count or the icosphere subdivision
-    level (defaults in :data:`DEFAULT_TESSELLATION`); it is ignored for OBJ files.
-    """
+def _build_mesh(mesh: Mesh | str | None, tessellation: int | None) -> Mesh:
+    """The :class:`Mesh` for ``render(mesh=...)``: a named sphere, or a Mesh unchanged."""
     if isinstance(mesh, Mesh):
         return mesh
     if mesh is None:
         mesh = "uv-sphere"
-    name = os.fspath(mesh)
-    if name in DEFAULT_TESSELLATION:
-        k = DEFAULT_TESSELLATION[name] if tessellation is None else tessellation
-        return uv_sphere(k) if name == "uv-sphere" else icosphere(k)
-    if name.lower().endswith(".obj"):
-        return load_obj(name)
+    if isinstance(mesh, str) and mesh in DEFAULT_TESSELLATION:
+        k = DEFAULT_TESSELLATION[mesh] if tessellation is None else tessellation
+        return uv_sphere(k) if mesh == "uv-sphere" else icosphere(k)
+    hint = ""
+    if str(mesh).lower().endswith(".obj"):
+        # file reading lives in brdffit.io, above the renderer, which never imports it
+        hint = "; read an OBJ file with brdffit.load_obj(path) and pass the Mesh"
     raise ValueError(
-        f"`mesh` must be 'uv-sphere', 'icosphere', a path ending in .obj or a Mesh, got {name!r}."
+        f"`render(mesh=...)` must be 'uv-sphere', 'icosphere' or a Mesh, got {mesh!r}{hint}."
     )
 
 
 def render(
     model,
     shading: str = "phong",
-    mesh: Mesh | str | os.PathLike | None = "uv-sphere",
+    mesh: Mesh | str | None = "uv-sphere",
     *,
     tessellation: int | None = None,
     size: int = 256,
@@ -50,8 +45,10 @@ def render(
     Args:
         model: any brdffit model (or a measured table called as ``model(wi, wo)``).
         shading: ``"flat"``, ``"gouraud"``, ``"phong"`` or ``"exact"``.
-        mesh: ``"uv-sphere"``, ``"icosphere"``, an OBJ path, or a :class:`Mesh`.
-        tessellation: rings (UV sphere) or subdivisions (icosphere).
+        mesh: ``"uv-sphere"``, ``"icosphere"`` or a :class:`Mesh` (an OBJ file:
+            ``brdffit.load_obj(path)``).
+        tessellation: rings (UV sphere) or subdivisions (icosphere), defaults in
+            :data:`DEFAULT_TESSELLATION`; ignored for a Mesh.
         size: image side in pixels.
         scene: camera and lights; :func:`default_scene` when ``None``.
         dtype: float dtype of the computation.
@@ -59,4 +56,4 @@ def render(
     if shading not in SHADERS:
         options = ", ".join(repr(s) for s in SHADERS)
         raise ValueError(f"`render(shading=...)` must be one of {options}, got {shading!r}.")
-    return SHADERS[shading](model, build_mesh(mesh, tessellation), scene, size=size, dtype=dtype)
+    return SHADERS[shading](model, _build_mesh(mesh, tessellation), scene, size=size, dtype=dtype)
