@@ -6,6 +6,7 @@ modules. Conventions (local frame, normal ``+z``, ``wi`` toward the light,
 :mod:`brdffit._frame` and the README.
 """
 
+from . import merl as merl  # the MERL grid: shape, scale, cell index mappings
 from ._frame import (
     cos_theta as cos_theta,
     dir_to_spherical as dir_to_spherical,
