@@ -5,8 +5,7 @@ geometry (:func:`in_plane`, :func:`hemisphere`, :func:`uniform`,
 :func:`cosine_weighted`, :func:`half_vector_dense`, :func:`merl_grid`), with
 instrument effects (:class:`Noise`), reproducibly from a ``seed``. Named data sets
 live in TOML recipes (:func:`recipes`, :func:`build`). It uses brdffit's public
-API, like a user's script; the one exception is :func:`merl_grid`, which reads the
-MERL grid's single definition in ``brdffit._merl_table``.
+API only, like a user's script (the MERL grid through :mod:`brdffit.merl`).
 
     >>> import brdffit, data_synth
     >>> gold = brdffit.CookTorrance(kd=0.0, ks=1.0, m=0.2, eta=brdffit.material("gold").eta)

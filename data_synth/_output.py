@@ -28,16 +28,15 @@ def merl_table(samples: brdffit.Samples) -> np.ndarray:
     Raises:
         ValueError: the samples are not RGB, not at cell centres, or repeat a cell.
     """
-    from brdffit import _merl_table as mt  # the MERL grid's single definition
-
     if samples.n_channels != 3:
         raise ValueError(
             f"`merl_table(samples)`: a MERL table holds r, g, b; got channels {samples.channels}."
         )
     wi = np.asarray(samples.wi, np.float64)
     wo = np.asarray(samples.wo, np.float64)
-    index = _batch.call(mt.dirs_to_index, wi, wo, pad_value=(0.0, 0.0, 1.0)).astype(np.int64)
-    th, td, pd = mt.cell_centre_angles(index)
+    index = _batch.call(brdffit.merl.dirs_to_index, wi, wo, pad_value=(0.0, 0.0, 1.0))
+    index = index.astype(np.int64)
+    th, td, pd = brdffit.merl.cell_centre_angles(index)
     centres = _batch.call(brdffit.half_diff_to_dirs, th, np.zeros_like(th), td, pd)
     centre_wi, centre_wo = centres
     off = np.maximum(np.abs(wi - centre_wi).max(axis=1), np.abs(wo - centre_wo).max(axis=1))
@@ -49,10 +48,10 @@ def merl_table(samples: brdffit.Samples) -> np.ndarray:
         )
     if np.unique(index).size != index.size:
         raise ValueError("`merl_table(samples)`: some MERL cells hold more than one sample.")
-    scale = np.asarray(mt.MERL_SCALE)[:, None]
-    table = np.repeat(mt.MERL_INVALID * scale, mt.MERL_CELLS, axis=1)
+    scale = np.asarray(brdffit.merl.MERL_SCALE)[:, None]
+    table = np.repeat(brdffit.merl.MERL_INVALID * scale, brdffit.merl.MERL_CELLS, axis=1)
     table[:, index] = np.asarray(samples.values, np.float64).T
-    return table.reshape((3,) + mt.MERL_SHAPE)
+    return table.reshape((3,) + brdffit.merl.MERL_SHAPE)
 
 
 def save(samples: brdffit.Samples, path: str | os.PathLike) -> None:

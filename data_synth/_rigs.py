@@ -203,7 +203,7 @@ def merl_grid(stride: int = 1) -> Geometry:
 
     Cell ``(i_h, i_d, i_phi)`` sits at ``theta_h = ((i_h + 1/2)/90)^2 pi/2``,
     ``theta_d = (i_d + 1/2)/90 pi/2``, ``phi_d = (i_phi + 1/2)/180 pi``, ``phi_h = 0``;
-    the grid definition lives in one place, ``brdffit._merl_table``, and this uses it.
+    the grid definition lives in one place, :mod:`brdffit.merl`, and this uses it.
     Of the 1,458,000 cells, those with both directions strictly above the horizon
     are kept, in flat-index order.
 
@@ -211,11 +211,9 @@ def merl_grid(stride: int = 1) -> Geometry:
         stride: keep the cells whose flat index is a multiple of ``stride`` (every
             ``stride``-th cell), integer ``>= 1``.
     """
-    from brdffit import _merl_table  # the MERL grid's single definition
-
     stride = _count("merl_grid", "stride", stride)
-    theta_h, theta_d, phi_d = _merl_table.cell_centre_angles(
-        np.arange(0, _merl_table.MERL_CELLS, stride)
+    theta_h, theta_d, phi_d = brdffit.merl.cell_centre_angles(
+        np.arange(0, brdffit.merl.MERL_CELLS, stride)
     )
     zeros = np.zeros_like(theta_h)
     wi, wo = _batch.call(brdffit.half_diff_to_dirs, theta_h, zeros, theta_d, phi_d)
