@@ -28,12 +28,28 @@ from ._models import (
 from ._ngan import ngan2005 as ngan2005
 from ._samples import SampleMeta as SampleMeta, Samples as Samples
 from ._terms import (
+    abc_d as abc_d,
+    ashikhmin_shirley_diffuse as ashikhmin_shirley_diffuse,
+    ashikhmin_shirley_specular as ashikhmin_shirley_specular,
     beckmann_d as beckmann_d,
     eta_from_f0 as eta_from_f0,
     f0_from_eta as f0_from_eta,
+    f0_from_nk as f0_from_nk,
+    fresnel_conductor as fresnel_conductor,
     fresnel_dielectric as fresnel_dielectric,
     fresnel_schlick as fresnel_schlick,
+    ggx_d as ggx_d,
+    gulbrandsen_nk as gulbrandsen_nk,
+    gulbrandsen_rg as gulbrandsen_rg,
+    oren_nayar as oren_nayar,
     phong_d as phong_d,
+    smith_g1_beckmann as smith_g1_beckmann,
+    smith_g1_beckmann_walter as smith_g1_beckmann_walter,
+    smith_g1_ggx as smith_g1_ggx,
+    smith_g_height_correlated as smith_g_height_correlated,
+    smith_g_separable as smith_g_separable,
+    smith_lambda_beckmann as smith_lambda_beckmann,
+    smith_lambda_ggx as smith_lambda_ggx,
     vcavity_g as vcavity_g,
 )
 from ._version import __version__ as __version__
