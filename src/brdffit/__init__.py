@@ -6,6 +6,7 @@ modules. Conventions (local frame, normal ``+z``, ``wi`` toward the light,
 :mod:`brdffit._frame` and the README.
 """
 
+from . import merl as merl  # the MERL grid: shape, scale, cell index mappings
 from ._frame import (
     cos_theta as cos_theta,
     dir_to_spherical as dir_to_spherical,
@@ -45,12 +46,28 @@ from ._registry import (
 )
 from ._samples import SampleMeta as SampleMeta, Samples as Samples
 from ._terms import (
+    abc_d as abc_d,
+    ashikhmin_shirley_diffuse as ashikhmin_shirley_diffuse,
+    ashikhmin_shirley_specular as ashikhmin_shirley_specular,
     beckmann_d as beckmann_d,
     eta_from_f0 as eta_from_f0,
     f0_from_eta as f0_from_eta,
+    f0_from_nk as f0_from_nk,
+    fresnel_conductor as fresnel_conductor,
     fresnel_dielectric as fresnel_dielectric,
     fresnel_schlick as fresnel_schlick,
+    ggx_d as ggx_d,
+    gulbrandsen_nk as gulbrandsen_nk,
+    gulbrandsen_rg as gulbrandsen_rg,
+    oren_nayar as oren_nayar,
     phong_d as phong_d,
+    smith_g1_beckmann as smith_g1_beckmann,
+    smith_g1_beckmann_walter as smith_g1_beckmann_walter,
+    smith_g1_ggx as smith_g1_ggx,
+    smith_g_height_correlated as smith_g_height_correlated,
+    smith_g_separable as smith_g_separable,
+    smith_lambda_beckmann as smith_lambda_beckmann,
+    smith_lambda_ggx as smith_lambda_ggx,
     vcavity_g as vcavity_g,
 )
 from ._version import __version__ as __version__
@@ -64,11 +81,15 @@ from .io import (
     FormatError as FormatError,
     RglTable as RglTable,
     load as load,
+    load_obj as load_obj,
+    read_exr as read_exr,
     read_merl as read_merl,
     read_rgl as read_rgl,
     save as save,
     spectral_to_rgb as spectral_to_rgb,
+    write_exr as write_exr,
     write_merl as write_merl,
+    write_png as write_png,
 )
 from .render import (
     AmbientLight as AmbientLight,
@@ -88,12 +109,8 @@ from .render import (
     flat_shading as flat_shading,
     gouraud_shading as gouraud_shading,
     icosphere as icosphere,
-    load_obj as load_obj,
     newell_normal as newell_normal,
     phong_shading as phong_shading,
-    read_exr as read_exr,
     render as render,
     uv_sphere as uv_sphere,
-    write_exr as write_exr,
-    write_png as write_png,
 )
