@@ -314,13 +314,13 @@ def test_many_channels_match_single_channel_models(n_channels):
 
 
 @pytest.mark.parametrize("fresnel", ["dielectric", "schlick"])
-def test_channels_first_against_hand_values(fresnel):
-    # (C, N): row c is channel c at every direction pair, against the written-out formula
+def test_rgb_against_hand_values(fresnel):
+    # column c is channel c at every direction pair, against the written-out formula
     angles = [(30.0, 40.0), (10.0, 75.0), (60.0, 5.0)]
     wi = np.stack([sph(ti, 180) for ti, _ in angles] + [sph(95, 180)])  # the last one below
     wo = np.stack([sph(to, 0) for _, to in angles] + [sph(30, 0)])  # the horizon: f = 0
     model = bf.CookTorrance(RGB_KD, RGB_KS, 0.3, RGB_ETA, fresnel=fresnel)
-    first = np.asarray(jax.jit(lambda m, a, b: m.channels_first(a, b))(model, wi, wo))
+    first = np.asarray(jax.jit(lambda m, a, b: m(a, b))(model, wi, wo)).T
     assert first.shape == (3, 4)
     for c in range(3):
         want = [
@@ -332,15 +332,15 @@ def test_channels_first_against_hand_values(fresnel):
 
 
 @pytest.mark.parametrize("n_channels", [1, 9])  # the unrolled and the broadcast path
-def test_channels_first_many_channels_and_leading_dims(n_channels):
+def test_many_channels_and_leading_dims(n_channels):
     kd = np.linspace(0.05, 0.5, n_channels)
     wi = np.stack([[sph(t, 0) for t in (10, 40, 70)]] * 2)  # leading dims (2, 3)
     wo = np.stack([[sph(t, 180) for t in (20, 35, 60)]] * 2)
-    first = np.asarray(bf.Lambert(kd).channels_first(wi, wo))
+    first = np.moveaxis(np.asarray(bf.Lambert(kd)(wi, wo)), -1, 0)
     assert first.shape == (n_channels, 2, 3)
     assert_allclose(first, np.broadcast_to((kd / math.pi)[:, None, None], first.shape), rtol=1e-15)
     ks, eta = np.linspace(0.1, 0.6, n_channels), np.linspace(1.2, 3.0, n_channels)
-    ct = bf.CookTorrance(kd, ks, 0.3, eta).channels_first(wi[0], wo[0])
+    ct = np.asarray(bf.CookTorrance(kd, ks, 0.3, eta)(wi[0], wo[0])).T
     for c in (0, n_channels - 1):
         want = [
             _ct_by_hand(kd[c], ks[c], 0.3, eta[c], ti, to)

@@ -40,6 +40,8 @@ from ._frame import check_directions
 from ._parameters import (
     Interval,
     IorFromF0,
+    NonNegative,
+    Positive,
     Param,
     declared,
     parameter,
@@ -252,8 +254,8 @@ def _check_value(api: str, p: Param, value) -> None:
         host = np.asarray(value, np.float64)
     except Exception:  # abstract values inside transformations are not checked
         return
-    if not np.all(p.constraint.admits(host)):
-        raise ValueError(f"`{api}({p.name})` must be {p.constraint.describe()}, got {host}.")
+    if not np.all(p.admits(host)):
+        raise ValueError(f"`{api}({p.name})` must be {p.describe_domain()}, got {host}.")
 
 
 def _choice(api: str, name: str, value: str, allowed: tuple[str, ...]) -> str:
@@ -312,6 +314,7 @@ def _kd():
     return parameter(
         per_channel=True,
         constraint=Interval(0.0, 1.0),
+        domain=NonNegative(),
         default=0.5,
         linear=True,
         doc="diffuse albedo",
@@ -320,7 +323,12 @@ def _kd():
 
 def _ks(hi: float, default: float, doc: str):
     return parameter(
-        per_channel=True, constraint=Interval(0.0, hi), default=default, linear=True, doc=doc
+        per_channel=True,
+        constraint=Interval(0.0, hi),
+        domain=NonNegative(),
+        default=default,
+        linear=True,
+        doc=doc,
     )
 
 
@@ -328,6 +336,7 @@ def _shininess():
     return parameter(
         per_channel=False,
         constraint=Interval(0.0, 1e6),
+        domain=NonNegative(),
         default=50.0,
         grid=tuple(float(x) for x in np.geomspace(1.0, 3e4, 16)),
         doc="lobe exponent n",
@@ -365,7 +374,7 @@ class Phong(AbstractBRDF):
         \qquad r = 2 (z\cdot\omega_i) z - \omega_i.
 
     Args:
-        kd, ks: diffuse and specular albedo, scalar or ``(C,)``, in ``[0, 1]``.
+        kd, ks: diffuse and specular albedo, scalar or ``(C,)``, ``>= 0`` (fits: ``[0, 1]``).
         shininess: the lecture's exponent ``n >= 0``, scalar.
 
     The gradient is not smooth where ``r.wo = 0``.
@@ -392,7 +401,7 @@ class BlinnPhong(AbstractBRDF):
         f = \frac{k_d}{\pi} + k_s \frac{n + 8}{8\pi} \max(0, \cos\theta_h)^n
 
     Args:
-        kd, ks: diffuse and specular albedo, scalar or ``(C,)``, in ``[0, 1]``.
+        kd, ks: diffuse and specular albedo, scalar or ``(C,)``, ``>= 0`` (fits: ``[0, 1]``).
         shininess: exponent ``n >= 0``, scalar.
 
     The factor ``(n+8)/(8 pi)`` is an approximate normalisation: the lobe's
@@ -445,6 +454,7 @@ def _m():
     return parameter(
         per_channel=False,
         constraint=Interval(M_FLOOR, 2.0),
+        domain=Positive(),
         default=0.2,
         grid=tuple(float(x) for x in np.geomspace(0.002, 1.0, 14)),
         doc="RMS microfacet slope (Beckmann roughness)",
@@ -455,6 +465,7 @@ def _eta():
     return parameter(
         per_channel=False,
         constraint=IorFromF0(1e-4, 0.995),
+        domain=Positive(),
         default=1.5,
         grid=_eta_grid(),
         may_be_per_channel=True,
@@ -472,9 +483,10 @@ class CookTorrance(_CookTorranceLobe):
                      {4 \cos\theta_i \cos\theta_o}
 
     Args:
-        kd: diffuse albedo, scalar or ``(C,)``, in ``[0, 1]``.
-        ks: specular weight, scalar or ``(C,)``, in ``[0, 4/pi]`` (:data:`KS_MAX`).
-        m: RMS microfacet slope, scalar, in ``[1e-3, 2]`` (:data:`M_FLOOR`).
+        kd: diffuse albedo, scalar or ``(C,)``, ``>= 0`` (fits: ``[0, 1]``).
+        ks: specular weight, scalar or ``(C,)``, ``>= 0`` (fits: ``[0, 4/pi]``,
+            :data:`KS_MAX`).
+        m: RMS microfacet slope, scalar, ``> 0`` (fits: ``[1e-3, 2]``, :data:`M_FLOOR`).
         eta: relative index of refraction, scalar (or ``(C,)``), ``> 0``; fits keep it
             above 1 and move it through ``F0 = f0_from_eta(eta)`` in ``[1e-4, 0.995]``
             (use :func:`eta_from_f0` to recover it from tabulated F0).

@@ -226,7 +226,10 @@ class Param:
     Attributes:
         name: the field name (set by the model class).
         per_channel: the default layout: ``(C,)`` when true, a scalar otherwise.
-        constraint: the range and the fit's transform.
+        constraint: the range a fit moves in, and its transform.
+        domain: the values a model may be built with (default: the constraint's closed
+            range); wider than the fit range where a value evaluates but a fit should
+            not go there (a roughness below the fit's floor, say).
         default: the value of a model built without it, and a fit's fallback start.
         linear: the model is affine in it, jointly with the other linear parameters.
         grid: candidate values for the initial guess of a nonlinear parameter.
@@ -238,10 +241,18 @@ class Param:
     per_channel: bool
     constraint: Constraint
     default: float
+    domain: Constraint | None = None
     linear: bool = False
     grid: tuple[float, ...] = ()
     may_be_per_channel: bool = False
     doc: str = ""
+
+    def admits(self, x: np.ndarray) -> np.ndarray:
+        """Whether a model may be built with ``x`` (the domain, or the constraint)."""
+        return (self.domain or self.constraint).admits(x)
+
+    def describe_domain(self) -> str:
+        return (self.domain or self.constraint).describe()
 
     def shape(self, n_channels: int, per_channel: bool | None = None) -> tuple[int, ...]:
         split = self.per_channel if per_channel is None else per_channel
@@ -253,6 +264,7 @@ def parameter(
     per_channel: bool,
     constraint: Constraint,
     default: float,
+    domain: Constraint | None = None,
     linear: bool = False,
     grid: tuple[float, ...] = (),
     may_be_per_channel: bool = False,
@@ -263,13 +275,14 @@ def parameter(
     The value is converted with ``jnp.asarray`` when the model is built; concrete
     values are checked against the constraint's closed range by the model.
     """
-    if not constraint.admits(np.asarray(default, np.float64)):
+    if not constraint.contains(np.asarray(default, np.float64)):
         raise ValueError(f"default {default} is outside {constraint.describe()}")
     param = Param(
         "",
         per_channel,
         constraint,
         float(default),
+        domain,
         linear,
         tuple(float(g) for g in grid),
         may_be_per_channel or per_channel,

@@ -73,9 +73,8 @@ def run(args) -> int:
     result = bf.fit(
         samples,
         "cook-torrance",
-        eta_per_channel=True,
-        init={"ks": np.full(3, args.ks)},
-        fixed=("ks",),
+        per_channel=("eta",),
+        fixed={"ks": np.full(3, args.ks)},
     )
     result.to_json(out("fit.json"))
     print(result.summary())

@@ -7,10 +7,15 @@ all are fitted in one batched solve and written to --out-dir DIR/<stem>.json
 together with DIR/summary.csv. A table of parameters ± standard errors (sandwich
 covariance), the RMSE per channel in sr^-1, convergence and time is printed.
 
+--model takes any registered model name (brdffit.model_names(); plugins add
+theirs through the "brdffit.models" entry point group). --fixed, --init,
+--bounds and --per-channel work for any parameter the model declares.
+
 examples:
   brdffit fit acrylic.csv --model cook-torrance --out acrylic.json
-  brdffit fit cayman.brdf --model cook-torrance --coupled --require-converged
+  brdffit fit cayman.brdf --model coupled-cook-torrance --require-converged
   brdffit fit gold.csv --fresnel schlick --fixed eta=1.5 --metric log
+  brdffit fit gold.csv --per-channel eta --bounds m=0.01,0.5
   brdffit fit a.csv b.csv c.csv --out-dir fits/
 
 exit status: 0 on success; 1 on bad input (message on stderr); 3 when
@@ -30,9 +35,8 @@ import sys
 
 HELP = "fit an analytic BRDF model to measured tables (JSON out)"
 
-_MODELS = ("lambert", "phong", "blinn-phong", "cook-torrance")
 _METRICS = ("l2", "cosine-weighted", "log", "cube-root")
-_SOLVERS = ("levenberg-marquardt", "gauss-newton", "dogleg")
+_SOLVERS = ("levenberg-marquardt", "dogleg", "gauss-newton")
 
 
 def _assignment(text: str) -> tuple[str, list[float]]:
@@ -47,11 +51,26 @@ def _assignment(text: str) -> tuple[str, list[float]]:
 
 def add_arguments(parser: argparse.ArgumentParser) -> None:
     parser.add_argument("tables", nargs="+", metavar="TABLE", help="measured table(s)")
-    parser.add_argument("--model", choices=_MODELS, default="cook-torrance")
+    parser.add_argument(
+        "--model", default="cook-torrance", help="model name (default cook-torrance)"
+    )
     parser.add_argument("--metric", choices=_METRICS, default="cosine-weighted")
     parser.add_argument("--solver", choices=_SOLVERS, default="levenberg-marquardt")
-    parser.add_argument("--coupled", action="store_true", help="kd = (1 - ks) F0 (lecture form)")
-    parser.add_argument("--eta-per-channel", action="store_true", help="one eta per channel")
+    parser.add_argument(
+        "--per-channel",
+        action="append",
+        default=[],
+        metavar="NAME",
+        help="fit one value per channel of a shared parameter (repeatable), e.g. eta",
+    )
+    parser.add_argument(
+        "--bounds",
+        type=_assignment,
+        action="append",
+        default=[],
+        metavar="NAME=LO,HI",
+        help="narrow a parameter's range (repeatable), e.g. m=0.01,0.5",
+    )
     parser.add_argument("--fresnel", choices=("dielectric", "schlick"), default=None)
     parser.add_argument("--distribution", choices=("beckmann", "phong"), default=None)
     parser.add_argument(
@@ -131,18 +150,24 @@ def run(args) -> int:
         raise ValueError("--out takes one table; with several tables use --out-dir DIR")
     if len(args.tables) > 1 and args.out_dir is None:
         raise ValueError(f"{len(args.tables)} tables need --out-dir DIR")
-    fixed = dict(args.fixed)
-    init = {k: np.asarray(v if len(v) > 1 else v[0]) for k, v in (args.init + args.fixed)}
+    def value(v):
+        return np.asarray(v if len(v) > 1 else v[0])
+
+    bounds = {}
+    for k, v in args.bounds:
+        if len(v) != 2:
+            raise ValueError(f"--bounds {k}=LO,HI takes two numbers, got {len(v)}")
+        bounds[k] = tuple(v)
     options = {
         k: v for k, v in (("fresnel", args.fresnel), ("distribution", args.distribution)) if v
     }
     kwargs = dict(
         metric=args.metric,
         solver=args.solver,
-        init=init or None,
-        fixed=tuple(fixed),
-        coupled=args.coupled,
-        eta_per_channel=args.eta_per_channel,
+        init={k: value(v) for k, v in args.init} or None,
+        fixed={k: value(v) for k, v in args.fixed},
+        bounds=bounds or None,
+        per_channel=tuple(args.per_channel),
         multistart=args.multistart,
         dtype=np.float32 if args.float32 else np.float64,
         max_steps=args.max_steps,

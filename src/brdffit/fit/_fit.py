@@ -211,10 +211,8 @@ def prepare(
             per = True
         shapes[n] = (n_ch,) if per else ()
     for n, v in start.items():
-        if not np.all(constraints[n].admits(v)):
-            raise ValueError(
-                f"`fit`: {n!r} = {v} is outside its range {constraints[n].describe()}."
-            )
+        if not np.all(params[n].admits(v)):
+            raise ValueError(f"`fit`: {n!r} = {v} is outside its range {params[n].describe_domain()}.")
 
     data, n_used = _domain(samples, values, float(max_theta))
     n_free = sum(math.prod(shapes[n]) for n in free)

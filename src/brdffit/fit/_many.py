@@ -153,7 +153,8 @@ def _solve_batch(group) -> tuple[list[dict], float]:
         fn = jax.vmap(solve_fn(first.config))
         out, more = PROGRAMS.call(("batch", first.config), fn, y0s, templates, data)
         out = to_host(out)
-    return [jax.tree_util.tree_map(lambda a, i=i: a[i], out) for i in range(len(group))], (
+    # np.asarray keeps 0-d arrays (not numpy scalars), which optimistix RESULTS can name
+    return [jax.tree_util.tree_map(lambda a, i=i: np.asarray(a[i]), out) for i in range(len(group))], (
         seconds + more
     )
 

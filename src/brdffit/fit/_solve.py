@@ -66,15 +66,17 @@ def make_solver(config: SolveConfig):
     """The optimistix solver of ``config``.
 
     ``"levenberg-marquardt"`` is brdffit's (:class:`~brdffit.fit._solver.LevenbergMarquardt`);
-    ``"dogleg"`` and ``"gauss-newton"`` are optimistix's own, on a QR factorisation of
-    ``J`` (``lineax.QR``), with none of the Levenberg-Marquardt tuning.
+    ``"dogleg"`` and ``"gauss-newton"`` are optimistix's own, with none of the
+    Levenberg-Marquardt tuning, on an SVD of ``J`` (``lineax.SVD``: its pseudo-inverse
+    leaves a coordinate that the data do not determine, such as the ``kd`` of a dark
+    channel, where it is; ``lineax.QR`` returned NaN there).
     """
     layout = config.layout
     if config.solver == "levenberg-marquardt":
         channels = layout.channel_index() if layout.independent else None
         return LevenbergMarquardt(config.rtol, config.atol, channels)
     cls = {"dogleg": optx.Dogleg, "gauss-newton": optx.GaussNewton}[config.solver]
-    return cls(rtol=config.rtol, atol=config.atol, linear_solver=lx.QR())
+    return cls(rtol=config.rtol, atol=config.atol, linear_solver=lx.SVD())
 
 
 def _cost(fn, y, args):
@@ -169,7 +171,7 @@ class Compiled:
 
     def call(self, key, fn, *args):
         leaves, treedef = jax.tree_util.tree_flatten(args)
-        shapes = tuple((np.shape(a), np.result_type(a)) for a in leaves)
+        shapes = tuple((np.shape(a), str(getattr(a, "dtype", type(a)))) for a in leaves)
         full = (key, treedef, shapes)
         program = self._programs.get(full)
         seconds = 0.0

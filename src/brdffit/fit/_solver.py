@@ -30,13 +30,15 @@ interface: the descent returns a **zero step** when
 
 - even the undamped (Gauss-Newton) step would lower the cost by at most
   ``FTOL`` of it (``ftol``; :meth:`NormalDescent.exhausted`), or
-- the step it would take moves no coordinate by more than ``atol + rtol |y|`` in the
-  solver's norm (``xtol``).
+- the step it would take moves no coordinate by more than :data:`XTOL` times
+  ``atol + rtol |y|`` in the solver's norm (``xtol``).
 
-A zero step is accepted by the trust region (predicted and actual reduction are both
-0), and optimistix's own Cauchy criterion then ends the solve at that point, with
-``RESULTS.successful``. The price is one more evaluation of the residuals at the
-final point. No solver state is read from outside.
+A zero step is accepted by the trust region (:class:`TrustRegion`: optimistix's
+``ClassicalTrustRegion``, which would accept it too when the residuals at ``y + 0``
+equal those at ``y``; under ``vmap`` XLA evaluated them an ulp apart and the step was
+rejected without end), and optimistix's own Cauchy criterion then ends the solve at
+that point, with ``RESULTS.successful``. The price is one more evaluation of the
+residuals at the final point. No solver state is read from outside.
 """
 
 from __future__ import annotations
@@ -53,6 +55,12 @@ from jax import Array
 #: :meth:`NormalDescent.exhausted`: the relative cost reduction below which no step is
 #: worth taking (MINPACK's ``ftol``; scipy's default is 1e-8).
 FTOL = 1e-14
+#: The ``xtol`` stop: a step that moves no coordinate by more than this many times the
+#: Cauchy tolerance ``atol + rtol |y|`` is not taken. Near a parameter at its bound the
+#: last steps of about 1.4 tolerances were rejected (the cost rose by rounding) 14 times
+#: in a row while the damping fell to where it mattered; a step of ten tolerances moves
+#: a parameter by 1e-7 of itself in float64, far below its standard error.
+XTOL = 10.0
 
 #: The trust region of :class:`LevenbergMarquardt`: the damping is cut 100x (not 3.5x)
 #: after a step whose actual reduction is at least half (not 99 %) of the predicted
@@ -116,7 +124,8 @@ class _NormalState(eqx.Module):
     jtr: Array  # J^T r there, scaled alike, (p,)
     scale: Array  # the column norms of J, (p,)
     y: Array  # the last accepted point
-    exhausted: Array  # no step can lower the cost by more than FTOL of it
+    cost: Array  # 0.5 r^T r there
+    exhausted: Array  # no step is worth taking (see NormalDescent.exhausted)
 
 
 class NormalDescent(optx.AbstractDescent):
@@ -144,10 +153,10 @@ class NormalDescent(optx.AbstractDescent):
         p = y.shape[-1]
         zero = jnp.zeros((), y.dtype)
         ones = jnp.ones((p,), y.dtype)
-        return _NormalState(jnp.eye(p, dtype=y.dtype), ones * 0, ones, y, zero > 0)
+        inf = zero + jnp.inf
+        return _NormalState(jnp.eye(p, dtype=y.dtype), ones * 0, ones, y, inf, zero > 0)
 
     def query(self, y: Array, f_info: optx.FunctionInfo.ResidualJac, state) -> _NormalState:
-        del state
         p = y.shape[-1]
         channels = self.channels or tuple((j,) for j in range(p))
         jtj, jtr = channel_normal(channels, f_info.jac.mv, f_info.residual, p)
@@ -161,14 +170,22 @@ class NormalDescent(optx.AbstractDescent):
         # is above FTOL * cost (every step but the last few), R is not needed and its
         # Cholesky solve is skipped.
         bound = 0.5 * (jtr @ jtr) / jnp.trace(jtj)
+        # R itself with a ridge of a few ulps (the scaled diagonal is 1): a parameter at
+        # its bound makes J^T J singular to rounding, and the plain factor returned NaN
+        ridge = 16.0 * jnp.finfo(dtype).eps * jnp.eye(p, dtype=dtype)
         reduction = jax.lax.cond(
             bound > FTOL * cost,
             lambda: bound,
-            # NaN if J^T J is singular (a channel zero everywhere): then never exhausted
-            lambda: 0.5 * jtr @ cholesky_solve(jtj, jtr),
+            lambda: 0.5 * jtr @ cholesky_solve(jtj + ridge, jtr),
         )
-        exhausted = reduction <= FTOL * cost
-        return _NormalState(jtj, jtr, scale.astype(dtype), y, exhausted)
+        # the step just taken (from state.y to y): its actual and predicted reductions
+        step = (y - state.y) * state.scale
+        predicted = -(state.jtr @ step + 0.5 * step @ state.jtj @ step)
+        actual = state.cost - cost
+        small = jnp.maximum(jnp.abs(actual), jnp.abs(predicted)) <= FTOL * state.cost
+        small = small & jnp.isfinite(state.cost)  # the first point has no step before it
+        exhausted = (reduction <= FTOL * cost) | small
+        return _NormalState(jtj, jtr, scale.astype(dtype), y, cost, exhausted)
 
     def step(self, step_size: Array, state: _NormalState) -> tuple[Array, optx.RESULTS]:
         dtype = state.jtj.dtype
@@ -179,7 +196,8 @@ class NormalDescent(optx.AbstractDescent):
         delta = -cholesky_solve(damped, state.jtr) / state.scale
         finite = jnp.all(jnp.isfinite(delta))
         # MINPACK's xtol: a step below the solver's tolerance is not taken (module doc)
-        tiny = self.norm(jnp.abs(delta) / (self.atol + self.rtol * jnp.abs(state.y))) < 1
+        tolerance = XTOL * (self.atol + self.rtol * jnp.abs(state.y))
+        tiny = self.norm(jnp.abs(delta) / tolerance) < 1
         zero = state.exhausted | tiny | jnp.invert(ok)
         delta = jnp.where(zero | jnp.invert(finite), 0.0, delta)
         result = optx.RESULTS.where(finite | zero, optx.RESULTS.successful,
@@ -188,15 +206,31 @@ class NormalDescent(optx.AbstractDescent):
 
     @staticmethod
     def exhausted(state: _NormalState) -> Array:
-        r"""Whether even the undamped step would lower the cost by at most ``FTOL`` of it.
+        r"""Whether no step is worth taking: MINPACK's ``ftol`` tests, either of
 
-        This is MINPACK's ``ftol`` test on the Gauss-Newton step, the largest reduction
-        the linear model offers: :math:`R = \tfrac12 g^T (J^T J)^{-1} g \le
-        \text{FTOL} \cdot \text{cost}`. By Cauchy-Schwarz in the :math:`J^T J` metric,
-        the step left moves a parameter by at most
-        :math:`\sqrt{\text{FTOL}\,(n - p)}` of its classic standard error.
+        - even the undamped (Gauss-Newton) step, the largest reduction the linear model
+          offers, would lower the cost by at most ``FTOL`` of it,
+          :math:`R = \tfrac12 g^T (J^T J)^{-1} g \le \text{FTOL} \cdot \text{cost}`
+          (by Cauchy-Schwarz in the :math:`J^T J` metric, the step left then moves a
+          parameter by at most :math:`\sqrt{\text{FTOL}\,(n - p)}` of its classic
+          standard error);
+        - the step just accepted lowered the cost, and was predicted to lower it, by at
+          most ``FTOL`` of it. This catches a parameter drifting to its bound (a ``kd``
+          running to 0 through ``log kd -> -inf``), whose steps in ``u`` stay large while
+          they change nothing, and for which the first test fails: the linear model
+          promises a reduction that no finite step in ``u`` reaches.
         """
         return state.exhausted
+
+
+class TrustRegion(optx.ClassicalTrustRegion):
+    """optimistix's classical trust region, which also accepts a zero step (module doc)."""
+
+    def step(self, first_step, y, y_eval, f_info, f_eval_info, state):
+        step_size, accept, result, state = super().step(
+            first_step, y, y_eval, f_info, f_eval_info, state
+        )
+        return step_size, accept | jnp.all(y_eval == y), result, state
 
 
 def _quiet(**kwargs) -> None:
@@ -215,7 +249,7 @@ class LevenbergMarquardt(optx.AbstractGaussNewton):
     atol: float
     norm: Callable
     descent: NormalDescent
-    search: optx.ClassicalTrustRegion
+    search: TrustRegion
     verbose: Callable
 
     def __init__(self, rtol: float, atol: float, channels=None, norm: Callable = optx.max_norm):
@@ -223,5 +257,5 @@ class LevenbergMarquardt(optx.AbstractGaussNewton):
         self.atol = atol
         self.norm = norm
         self.descent = NormalDescent(rtol, atol, norm, channels)
-        self.search = optx.ClassicalTrustRegion(**TRUST_REGION)
+        self.search = TrustRegion(**TRUST_REGION)
         self.verbose = _quiet
