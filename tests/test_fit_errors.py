@@ -49,12 +49,15 @@ def test_single_channel_where_the_model_needs_three(table):
         ({"metric": "l1"}, r"fit\(metric=...\)"),
         ({"solver": "bfgs"}, r"fit\(solver=...\)"),
         ({"fixed": ("roughness",), "init": {"m": 0.1}}, r"fit\(fixed=...\).*'roughness'"),
-        ({"fixed": ("m",)}, "init` gives none"),
-        ({"model": "ward"}, r"fit\(model=...\)"),
-        ({"init": {"alpha": 1.0}}, "unknown"),
+        ({"fixed": ("m",)}, "'m' is held at a value, but none is given"),
+        ({"model": "ward"}, "unknown model 'ward'"),
+        ({"init": {"alpha": 1.0}}, r"fit\(init=...\).*'alpha'"),
+        ({"bounds": {"alpha": (0.0, 1.0)}}, r"fit\(bounds=...\).*'alpha'"),
+        ({"bounds": {"m": (0.5, 0.2)}}, r"fit\(bounds=...\)`: 'm': bounds .* are empty"),
+        ({"per_channel": ("m",)}, "'m' is shared by every channel"),
         ({"covariance": "hc3"}, "covariance"),
         ({"model_options": {"fresnel": "conductor"}}, "fresnel"),
-        ({"coupled": True, "model": "phong"}, "coupled"),
+        ({"model_options": {"colour": "red"}}, r"fit\(model_options=...\)"),
     ],
 )
 def test_unknown_names(table, kwargs, match):
@@ -67,12 +70,12 @@ def test_unknown_names(table, kwargs, match):
 @pytest.mark.parametrize(
     "kwargs, match",
     [
-        ({"init": {"m": -0.1}}, r"'m': initial value -0.1 is outside the open range > 0"),
-        ({"init": {"eta": 1.0}}, r"'eta': initial value 1.0 is outside the open range > 1"),
-        ({"init": {"kd": [0.1, 0.0, 0.2]}}, r"'kd': initial value \[0.1 0.  0.2\] .* > 0"),
-        ({"init": {"ks": 1.5}, "coupled": True}, r"'ks': .* 1.5 .* in \(0, 1\)"),
-        ({"init": {"m": np.nan}, "fixed": ("m",)}, r"'m': initial value nan"),  # fixed too
-        ({"init": {"eta": 0.5}, "multistart": 8}, r"'eta': initial value 0.5"),
+        ({"init": {"m": -0.1}}, r"'m': value -0.1 is outside its range > 0"),
+        ({"init": {"eta": 1.0}}, r"'eta': start value 1 is outside the open range > 1"),
+        ({"init": {"kd": [0.1, 0.0, 0.2]}}, r"'kd': start value \[0.1, 0, 0.2\] .* in \[0, 1\]"),
+        ({"init": {"m": 1e-4}}, r"'m': start value 0.0001 .* in \[0.001, 2\]"),  # below the floor
+        ({"fixed": {"m": np.nan}}, r"'m': value nan"),  # fixed too
+        ({"init": {"eta": 0.5}, "multistart": 8}, r"'eta': start value 0.5"),
     ],
 )
 def test_initial_value_outside_its_range(table, kwargs, match):

@@ -7,7 +7,6 @@ import pytest
 from helpers import assert_allclose, assert_finite
 
 from brdffit.fit import METRICS, residual, signed_cbrt
-from brdffit.fit._transform import OutOfRange, to_physical, to_unconstrained_columns
 
 F = np.array([[0.5, 2.0], [0.01, 0.0]])
 REF = np.array([[0.25, 3.0], [-0.004, 0.02]])  # a small negative value, as measured tables hold
@@ -69,36 +68,3 @@ def test_metrics_finite_gradient_at_zero_and_negative(metric):
 def test_signed_cbrt_gradient_finite_at_zero():
     g = jax.grad(signed_cbrt)(0.0)
     assert np.isfinite(float(g)) and float(g) > 0
-
-
-@pytest.mark.parametrize(
-    "kind, x",
-    [
-        ("positive", [1e-3, 0.5, 40.0]),
-        ("above_one", [1.001, 1.5, 4000.0]),
-        ("unit", [1e-3, 0.5, 0.999]),
-    ],
-)
-def test_transforms_round_trip_and_range(kind, x):
-    u = to_unconstrained_columns((kind,) * 3, np.array(x))
-    assert_allclose(to_physical(kind, u), x, rtol=1e-12)
-    wide = to_physical(kind, jnp.linspace(-30.0, 30.0, 61))
-    lo = {"positive": 0.0, "above_one": 1.0, "unit": 0.0}[kind]
-    assert np.all(np.asarray(wide) >= lo)  # the map itself enforces the bound: no clipping
-    if kind == "unit":
-        assert np.all(np.asarray(wide) <= 1.0)
-
-
-@pytest.mark.parametrize("kind, x", [("positive", 0.0), ("above_one", 1.0), ("unit", 1.0)])
-def test_start_outside_open_range_is_rejected(kind, x):
-    with pytest.raises(OutOfRange) as err:
-        to_unconstrained_columns(("positive", kind), np.array([[0.5, 0.5], [0.5, x]]))
-    assert err.value.column == 1
-
-
-def test_mixed_columns_against_hand_values():
-    x = np.array([[0.25, 1.5, 0.2], [4.0, 3.0, 0.75]])
-    u = to_unconstrained_columns(("positive", "above_one", "unit"), x)
-    want = [[np.log(0.25), np.log(0.5), np.log(0.25)], [np.log(4.0), np.log(2.0), np.log(3.0)]]
-    assert_allclose(u, want, rtol=1e-14)
-    assert_allclose(u[:, :2], np.log(x[:, :2] - [0.0, 1.0]), rtol=1e-14)

@@ -36,7 +36,7 @@ def test_other_models_recover(model):
     assert max_rel_error(res, model) < RTOL
 
 
-@pytest.mark.parametrize("solver", ["gauss-newton", "dogleg"])
+@pytest.mark.parametrize("solver", ["levenberg-marquardt", "dogleg"])
 def test_each_solver_recovers(solver):
     truth = ngan("blue-acrylic")
     res = brdffit.fit(measure(truth), solver=solver, multistart=1)
@@ -85,26 +85,31 @@ def test_fixed_parameter_away_from_the_truth_makes_the_others_compensate():
 
 
 def test_coupled_constraint_is_respected():
-    truth = brdffit.CookTorrance.coupled(ks=[0.3, 0.5, 0.7], m=0.15, eta=1.6)
-    res = brdffit.fit(measure(truth), coupled=True, multistart=1)
+    truth = brdffit.CoupledCookTorrance(ks=np.array([0.3, 0.5, 0.7]), m=0.15, eta=1.6)
+    res = brdffit.fit(measure(truth), "coupled-cook-torrance", multistart=1)
     assert res.converged, res.message
     ks, eta = res.params["ks"], res.params["eta"]
+    assert set(res.params) == {"ks", "m", "eta"}  # kd is derived, not fitted
     f0 = ((eta - 1) / (eta + 1)) ** 2
-    assert_allclose(res.params["kd"], (1 - ks) * f0, rtol=1e-12)  # kd + ks = 1 weights
+    assert_allclose(res.model.kd, (1 - ks) * f0, rtol=1e-12)  # kd + ks = 1 weights
+    # the lecture form is the plain model with that kd
+    plain = brdffit.CookTorrance.coupled(ks, res.params["m"], eta)
+    s = measure(truth)
+    assert_allclose(res.model(s.wi, s.wo), plain(s.wi, s.wo), rtol=1e-12)
     assert np.all((ks > 0) & (ks < 1))
     assert max_rel_error(res, truth) < RTOL
 
 
 def test_eta_per_channel():
     truth = brdffit.CookTorrance(kd=[0.1, 0.2, 0.05], ks=0.8, m=0.1, eta=[1.3, 1.6, 2.4])
-    res = brdffit.fit(measure(truth), eta_per_channel=True, multistart=1)
+    res = brdffit.fit(measure(truth), per_channel=("eta",), multistart=1)
     assert res.params["eta"].shape == (3,)
     assert max_rel_error(res, truth) < RTOL
 
 
 def test_constraints_hold_without_clipping():
-    # a nearly index-matched, very smooth surface: eta close to 1 and m small
-    truth = brdffit.CookTorrance(kd=[0.3, 0.3, 0.3], ks=2.0, m=0.01, eta=1.05)
+    # a nearly index-matched, very smooth surface: eta close to 1 (F0 = 6e-4) and m small
+    truth = brdffit.CookTorrance(kd=[0.3, 0.3, 0.3], ks=1.2, m=0.01, eta=1.05)
     res = brdffit.fit(measure(truth), multistart=1)
     assert float(res.params["m"]) > 0 and float(res.params["eta"]) > 1
     assert np.all(res.params["kd"] > 0) and np.all(res.params["ks"] > 0)

@@ -36,7 +36,7 @@ import sys
 HELP = "fit an analytic BRDF model to measured tables (JSON out)"
 
 _METRICS = ("l2", "cosine-weighted", "log", "cube-root")
-_SOLVERS = ("levenberg-marquardt", "dogleg", "gauss-newton")
+_SOLVERS = ("levenberg-marquardt", "dogleg")
 
 
 def _assignment(text: str) -> tuple[str, list[float]]:

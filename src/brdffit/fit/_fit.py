@@ -37,7 +37,7 @@ from .._registry import model_class
 from .._samples import Samples
 from .._version import __version__
 from ._guess import grid_subset, pick_starts
-from ._layout import Layout
+from ._layout import Layout, _show
 from ._metrics import check_metric
 from ._result import FitResult
 from ._uncertainty import correlation, covariances
@@ -212,7 +212,9 @@ def prepare(
         shapes[n] = (n_ch,) if per else ()
     for n, v in start.items():
         if not np.all(params[n].admits(v)):
-            raise ValueError(f"`fit`: {n!r} = {v} is outside its range {params[n].describe_domain()}.")
+            raise ValueError(
+                f"`fit`: {n!r}: value {_show(v)} is outside its range {params[n].describe_domain()}."
+            )
 
     data, n_used = _domain(samples, values, float(max_theta))
     n_free = sum(math.prod(shapes[n]) for n in free)
@@ -451,7 +453,8 @@ def fit(
             a model object whose static options and parameter values (as ``init``) are
             used.
         metric: ``"l2"``, ``"cosine-weighted"`` (default), ``"log"`` or ``"cube-root"``.
-        solver: ``"levenberg-marquardt"`` (default), ``"dogleg"`` or ``"gauss-newton"``.
+        solver: ``"levenberg-marquardt"`` (default, brdffit's :class:`LevenbergMarquardt`)
+            or ``"dogleg"`` (optimistix's ``Dogleg``, for comparison).
         init: starting values, a dict by parameter name or a model object; the others
             come from the data-driven guess (:mod:`brdffit.fit._guess`).
         fixed: parameters held at a value: a dict ``{name: value}``, or names whose value

@@ -106,6 +106,7 @@ class Layout:
         return tuple(index)
 
 
-def _show(x: np.ndarray) -> str:
+def _show(x) -> str:
+    """A value for a message: ``0.1`` or ``[0.1, 0, 0.2]``."""
     x = np.asarray(x)
     return f"{float(x):g}" if x.ndim == 0 else "[" + ", ".join(f"{v:g}" for v in x) + "]"

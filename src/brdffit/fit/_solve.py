@@ -35,7 +35,7 @@ from ._residual import model_values, residual_fn, with_scale
 from ._solver import LevenbergMarquardt, channel_normal
 
 #: Solver names (``fit(solver=...)``, ``--solver``) and what each is built from.
-SOLVERS = ("levenberg-marquardt", "dogleg", "gauss-newton")
+SOLVERS = ("levenberg-marquardt", "dogleg")
 
 
 def check_solver(solver: str) -> str:
@@ -66,8 +66,7 @@ def make_solver(config: SolveConfig):
     """The optimistix solver of ``config``.
 
     ``"levenberg-marquardt"`` is brdffit's (:class:`~brdffit.fit._solver.LevenbergMarquardt`);
-    ``"dogleg"`` and ``"gauss-newton"`` are optimistix's own, with none of the
-    Levenberg-Marquardt tuning, on an SVD of ``J`` (``lineax.SVD``: its pseudo-inverse
+    ``"dogleg"`` is optimistix's own, with none of the Levenberg-Marquardt tuning, on an SVD of ``J`` (``lineax.SVD``: its pseudo-inverse
     leaves a coordinate that the data do not determine, such as the ``kd`` of a dark
     channel, where it is; ``lineax.QR`` returned NaN there).
     """
@@ -75,8 +74,7 @@ def make_solver(config: SolveConfig):
     if config.solver == "levenberg-marquardt":
         channels = layout.channel_index() if layout.independent else None
         return LevenbergMarquardt(config.rtol, config.atol, channels)
-    cls = {"dogleg": optx.Dogleg, "gauss-newton": optx.GaussNewton}[config.solver]
-    return cls(rtol=config.rtol, atol=config.atol, linear_solver=lx.SVD())
+    return optx.Dogleg(rtol=config.rtol, atol=config.atol, linear_solver=lx.SVD())
 
 
 def _cost(fn, y, args):
