@@ -14,16 +14,20 @@ import data_synth
 SCHEMA = {
     "model",
     "params",
+    "options",
     "stderr",
     "rmse",
+    "rmse_metric",
     "metric",
     "converged",
     "message",
     "iterations",
     "n_samples",
     "seconds",
+    "compile_seconds",
     "brdffit_version",
-    "options",
+    "settings",
+    "warnings",
 }
 
 
@@ -45,7 +49,9 @@ def test_json_schema_keys(result, tmp_path):
     assert set(d["params"]) == {"kd", "ks", "m", "eta"} == set(d["stderr"])
     assert len(d["params"]["kd"]) == 3 and isinstance(d["params"]["m"], float)
     assert d["model"] == "cook-torrance" and d["metric"] == "cosine-weighted"
-    assert d["options"]["max_theta"] == 80.0 and d["options"]["coupled"] is False
+    assert d["options"] == {"distribution": "beckmann", "fresnel": "dielectric"}
+    assert d["settings"]["max_theta"] == 80.0 and d["settings"]["fixed"] == []
+    assert isinstance(d["warnings"], list)
     assert d["brdffit_version"] == brdffit.__version__
 
 
@@ -113,43 +119,65 @@ def test_rmse_against_numpy(metric):
     assert res.n_samples == int(keep.sum())
 
 
-@pytest.mark.parametrize("workers", [1, 2])
-def test_fit_many_agrees_with_fit(table, workers):
+def test_fit_many_agrees_with_fit_on_two_workers(table, monkeypatch):
     others = [measure(ngan("alumina-oxide")), measure(ngan("black-soft-plastic"))]
     tables = [table] + others
-    # 2 chunks: padding reused; with 2 workers they run at once and return in order
-    many = brdffit.fit_many(tables, multistart=1, chunk_size=2, workers=workers)
+    # two solves must be running at the same time to pass the barrier: one worker
+    # would time out on it
+    from brdffit.fit import _many
+
+    barrier = threading.Barrier(2, timeout=120)
+    solve = _many.solve_problem
+    threads, calls = set(), []
+
+    def solve_problem(problem):
+        threads.add(threading.get_ident())
+        calls.append(problem)
+        if len(calls) <= 2:  # the first two solves meet here
+            try:
+                barrier.wait()
+            except threading.BrokenBarrierError:
+                pass
+        return solve(problem)
+
+    monkeypatch.setattr(_many, "solve_problem", solve_problem)
+    many = brdffit.fit_many(tables, multistart=1, workers=2)
+    assert not barrier.broken and len(threads) == 2
     assert len(many) == 3
     for s, r in zip(tables, many, strict=True):
         one = brdffit.fit(s, multistart=1)
         for k in one.params:
-            # the batched solve runs the same steps; only summation order differs
+            # the same steps on a padded table: only the summation order differs
             assert_allclose(r.params[k], one.params[k], rtol=1e-6)
         assert r.converged == one.converged
 
 
-def test_fit_many_by_default_compiles_once_for_tables_of_different_sizes():
-    # On a CPU the default solves table by table with fit's program; the tables are
-    # padded to the largest one, so one compiled program serves them all, and the
-    # zero-weight padding changes no result.
-    from brdffit.fit._fit import prepare
-    from brdffit.fit._solve import compiled_solve
+def test_fit_many_batched_agrees_with_fit(table):
+    tables = [table, measure(ngan("alumina-oxide")), measure(ngan("black-soft-plastic"))]
+    many = brdffit.fit_many(tables, multistart=1, batched=True, chunk_size=2)
+    for s, r in zip(tables, many, strict=True):
+        one = brdffit.fit(s, multistart=1)
+        for k in one.params:
+            assert_allclose(r.params[k], one.params[k], rtol=1e-6)
+        assert r.converged and one.converged
 
+
+def test_fit_many_compiles_once_for_tables_of_different_sizes():
+    # The tables are padded to the largest one, so one compiled program serves them all
+    # (only the first table's result reports compile time), and the zero-weight padding
+    # changes no result.
     truths = [ngan("alumina-oxide"), ngan("black-soft-plastic"), ngan("blue-acrylic")]
     tables = [
         data_synth.synthesize(t, data_synth.half_vector_dense(n, seed=k), noise=0.01, seed=k)
-        for k, (t, n) in enumerate(zip(truths, (700, 900, 1100), strict=True))
+        for k, (t, n) in enumerate(zip(truths, (701, 901, 1101), strict=True))
     ]
-    config = prepare(tables[0], multistart=1).config
-    before = compiled_solve(config)._cache_size()
-    many = brdffit.fit_many(tables, multistart=1)
-    assert compiled_solve(config)._cache_size() == before + 1
+    many = brdffit.fit_many(tables, multistart=1, workers=1)
+    assert [r.compile_seconds > 0 for r in many] == [True, False, False]
     for s, r in zip(tables, many, strict=True):
         one = brdffit.fit(s, multistart=1)
         assert r.n_samples == one.n_samples
         assert r.converged and one.converged
         for k in one.params:
-            # same steps on a padded table: only the summation order differs
             assert_allclose(r.params[k], one.params[k], rtol=1e-6)
 
 
@@ -159,15 +187,14 @@ def test_fit_many_rejects_zero_workers(table):
 
 
 def test_fit_many_float32_with_workers_finishes(table):
-    # float32 solves use QR, which deadlocked in XLA when two threads ran vmapped solves
-    # at once; fit_many runs them on one worker. Run in a daemon thread so a regression
-    # fails here instead of hanging the suite.
+    # float32 solves on two worker threads at once (optimistix's QR solves deadlocked in
+    # XLA there). Run in a daemon thread so a regression fails here instead of hanging.
 
     out = {}
 
     def run():
         out["res"] = brdffit.fit_many(
-            [table, table], dtype=np.float32, multistart=2, chunk_size=1, workers=2
+            [table, table], dtype=np.float32, multistart=2, workers=2
         )
 
     worker = threading.Thread(target=run, daemon=True)

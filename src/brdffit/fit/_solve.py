@@ -20,6 +20,7 @@ per shape, so a fit reports its compile time apart from its solve time.
 from __future__ import annotations
 
 import functools
+import threading
 import time
 from dataclasses import dataclass
 
@@ -166,18 +167,20 @@ class Compiled:
 
     def __init__(self):
         self._programs: dict = {}
+        self._lock = threading.Lock()
 
     def call(self, key, fn, *args):
         leaves, treedef = jax.tree_util.tree_flatten(args)
         shapes = tuple((np.shape(a), str(getattr(a, "dtype", type(a)))) for a in leaves)
         full = (key, treedef, shapes)
-        program = self._programs.get(full)
         seconds = 0.0
-        if program is None:
-            t0 = time.perf_counter()
-            program = jax.jit(fn).lower(*args).compile()
-            seconds = time.perf_counter() - t0
-            self._programs[full] = program
+        with self._lock:  # one thread compiles; the others wait for it, then reuse it
+            program = self._programs.get(full)
+            if program is None:
+                t0 = time.perf_counter()
+                program = jax.jit(fn).lower(*args).compile()
+                seconds = time.perf_counter() - t0
+                self._programs[full] = program
         return program(*args), seconds
 
     def __len__(self) -> int:
