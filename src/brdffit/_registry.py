@@ -6,7 +6,7 @@ models without any edit here, in either of two ways:
 - call ``brdffit.register_model(MyModel)`` when it is imported, or
 - declare an entry point in the group ``brdffit.models`` (``name = "pkg.module:MyModel"``
   in its ``pyproject.toml`` under ``[project.entry-points."brdffit.models"]``). Entry
-  points are loaded the first time a name is not found among the registered ones.
+  points are scanned whenever a name is not found among the registered ones.
 """
 
 from __future__ import annotations
@@ -18,7 +18,6 @@ from importlib.metadata import entry_points
 ENTRY_POINT_GROUP = "brdffit.models"
 
 _MODELS: dict[str, type] = {}
-_entry_points_loaded = False
 
 
 def register_model(cls: type | None = None, *, name: str | None = None):
@@ -47,16 +46,15 @@ def register_model(cls: type | None = None, *, name: str | None = None):
 
 
 def _load_entry_points() -> None:
-    global _entry_points_loaded
-    if _entry_points_loaded:
-        return
-    _entry_points_loaded = True
+    """Register the entry points' models not registered yet (a scan costs milliseconds)."""
     for ep in entry_points(group=ENTRY_POINT_GROUP):
+        if ep.name in _MODELS:
+            continue
         try:
             obj = ep.load()
         except Exception as err:  # a broken plugin must not break the other models
             raise ValueError(f"model plugin {ep.name!r} ({ep.value}) failed to load: {err}")
-        if isinstance(obj, type) and ep.name not in _MODELS:
+        if isinstance(obj, type):
             register_model(obj, name=ep.name)
 
 
