@@ -68,9 +68,9 @@ def test_parameter_with_too_many_dimensions():
 
 
 def test_roughness_and_shininess_must_be_scalar():
-    with pytest.raises(ValueError, match=r"CookTorrance\(m\).*scalar.*\(3,\)"):
+    with pytest.raises(ValueError, match=r"CookTorrance\(m\).*scalar.*\[0.1, 0.2, 0.3\]"):
         bf.CookTorrance(0.1, 0.5, np.array([0.1, 0.2, 0.3]), 1.5)
-    with pytest.raises(ValueError, match=r"Phong\(shininess\).*scalar.*\(2,\)"):
+    with pytest.raises(ValueError, match=r"Phong\(shininess\).*scalar.*\[10, 20\]"):
         bf.Phong(0.1, 0.5, np.array([10.0, 20.0]))
 
 

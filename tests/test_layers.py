@@ -48,12 +48,6 @@ SUBPACKAGES = {"fit": 2, "render": 2, "io": 3, "cli": 4}
 TOP_LAYER = 4
 
 #: The one known violation, expected until the lead's rewrite of fit/ removes it:
-#: fit/_fit.py imports ``__version__`` from the package top (issue 13, section 4; the fix
-#: is ``from .._version import __version__``). Delete this entry with the fix:
-#: ``test_known_violation_fit_version`` then passes unexpectedly and fails (strict xfail).
-KNOWN = {("src/brdffit/fit/_fit.py", "upward import of brdffit (layer 4) from layer 2")}
-
-
 def _modules() -> dict[str, Path]:
     """Dotted module name -> file, for every module under src/brdffit and data_synth."""
     found = {}
@@ -190,18 +184,8 @@ def test_every_module_is_found():
 
 
 def test_imports_point_down_and_stay_public():
-    found = [v for v in _all_violations() if (v[0], v[2]) not in KNOWN]
+    found = list(_all_violations())
     assert not found, "layer violations:\n" + _report(found)
-
-
-@pytest.mark.xfail(
-    strict=True,
-    reason="known: fit/_fit.py imports __version__ from the package top; the lead's fit/ "
-    "rewrite fixes it, and then KNOWN loses its entry",
-)
-def test_known_violation_fit_version():
-    found = [v for v in _all_violations() if (v[0], v[2]) in KNOWN]
-    assert not found, "known layer violations:\n" + _report(found)
 
 
 KNOWN_MODULES = {

@@ -45,6 +45,7 @@ from ._parameters import (
     Param,
     declared,
     parameter,
+    show,
 )
 from ._registry import register_model
 from ._safe import cos_floor, float_dtype, safe_pow, safe_sqrt
@@ -249,13 +250,17 @@ def _check_value(api: str, p: Param, value) -> None:
             f"got shape {value.shape}."
         )
     if value.ndim == 1 and not p.may_be_per_channel:
-        raise ValueError(f"`{api}({p.name})` is shared by the channels: a scalar, got {value}.")
+        raise ValueError(
+            f"`{api}({p.name})` is shared by the channels: a scalar, got {show(value)}."
+        )
     try:
         host = np.asarray(value, np.float64)
     except Exception:  # abstract values inside transformations are not checked
         return
+    if not np.all(np.isfinite(host)):
+        raise ValueError(f"`{api}({p.name})` must be finite, got {show(host)}.")
     if not np.all(p.admits(host)):
-        raise ValueError(f"`{api}({p.name})` must be {p.describe_domain()}, got {host}.")
+        raise ValueError(f"`{api}({p.name})` must be {p.describe_domain()}, got {show(host)}.")
 
 
 def _choice(api: str, name: str, value: str, allowed: tuple[str, ...]) -> str:

@@ -298,6 +298,14 @@ def _to_array(value):
     return value
 
 
+def show(x) -> str:
+    """A value for a message, without numpy reprs: ``0.1``, ``nan`` or ``[0.1, 0, 0.2]``."""
+    x = np.asarray(x, np.float64)
+    if x.ndim == 0:
+        return f"{float(x):g}"
+    return "[" + ", ".join(f"{v:g}" for v in x.ravel()) + "]"
+
+
 def declared(cls) -> tuple[Param, ...]:
     """The :class:`Param` of each declared field of a model class, in field order."""
     out = []
@@ -318,4 +326,5 @@ __all__ = [
     "Positive",
     "declared",
     "parameter",
+    "show",
 ]

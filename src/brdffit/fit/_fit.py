@@ -33,11 +33,12 @@ import numpy as np
 import optimistix as optx
 
 from .._models import AbstractBRDF
+from .._parameters import show
 from .._registry import model_class
 from .._samples import Samples
 from .._version import __version__
 from ._guess import grid_subset, pick_starts
-from ._layout import Layout, _show
+from ._layout import Layout
 from ._metrics import check_metric
 from ._result import FitResult
 from ._uncertainty import correlation, covariances
@@ -213,7 +214,7 @@ def prepare(
     for n, v in start.items():
         if not np.all(params[n].admits(v)):
             raise ValueError(
-                f"`fit`: {n!r}: value {_show(v)} is outside its range {params[n].describe_domain()}."
+                f"`fit`: {n!r}: value {show(v)} is outside its range {params[n].describe_domain()}."
             )
 
     data, n_used = _domain(samples, values, float(max_theta))

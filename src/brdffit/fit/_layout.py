@@ -20,7 +20,7 @@ from dataclasses import dataclass
 import jax.numpy as jnp
 import numpy as np
 
-from .._parameters import Constraint
+from .._parameters import Constraint, show
 
 
 @dataclass(frozen=True)
@@ -86,7 +86,7 @@ class Layout:
             x = np.broadcast_to(np.asarray(values[name], np.float64), shape)
             if not np.all(c.contains(x)):
                 raise ValueError(
-                    f"{name!r}: start value {_show(x)} is outside the open range "
+                    f"{name!r}: start value {show(x)} is outside the open range "
                     f"{c.describe()} that a fit moves in"
                 )
             parts.append(c.to_unconstrained(x).ravel())
@@ -106,7 +106,3 @@ class Layout:
         return tuple(index)
 
 
-def _show(x) -> str:
-    """A value for a message: ``0.1`` or ``[0.1, 0, 0.2]``."""
-    x = np.asarray(x)
-    return f"{float(x):g}" if x.ndim == 0 else "[" + ", ".join(f"{v:g}" for v in x) + "]"
