@@ -354,26 +354,41 @@ def _elevation(d: Array) -> Array:
     return 2.0 * jnp.arcsin(0.5 * safe_norm(dz))
 
 
-def _param(grid: Array, x: Array) -> tuple[Array, Array, Array]:
-    """Linear interpolation along a parameter axis: indices ``i0, i1`` and weight ``w1`` of ``i1``.
+def _param(grid: Array, x: Array) -> tuple[Array, Array]:
+    """Linear interpolation along a parameter axis: indices and weights, shape ``x.shape + (k,)``.
 
-    Weights are clamped to ``[0, 1]`` (constant beyond the grid); a grid of one
-    value is constant. The grid is strictly increasing (checked on reading).
+    ``k = 2`` (the interval around ``x``, weights clamped to ``[0, 1]``, so constant
+    beyond the grid), or ``k = 1`` for a grid of one value. The grid is strictly
+    increasing (checked on reading).
     """
     n = grid.shape[0]
     if n == 1:
-        zero = jnp.zeros(x.shape, jnp.int32)
-        return zero, zero, jnp.zeros_like(x)
-    i0 = jnp.clip(jnp.searchsorted(grid, x, side="right") - 1, 0, n - 2).astype(jnp.int32)
+        return jnp.zeros(x.shape + (1,), jnp.uint32), jnp.ones(x.shape + (1,), x.dtype)
+    # the last interior grid value <= x, i.e. clip(searchsorted(grid, x, "right") - 1, 0, n - 2)
+    i0 = jnp.sum(grid[1:-1] <= x[..., None], axis=-1, dtype=jnp.uint32)
     g0, g1 = grid[i0], grid[i0 + 1]
-    return i0, i0 + 1, jnp.clip((x - g0) / (g1 - g0), 0.0, 1.0)
+    w1 = jnp.clip((x - g0) / (g1 - g0), 0.0, 1.0)
+    return jnp.stack([i0, i0 + 1], axis=-1), jnp.stack([1 - w1, w1], axis=-1)
 
 
 def _cell(u: Array, n: int) -> tuple[Array, Array]:
-    """Cell ``o = min(floor(u (n-1)), n-2)`` and the fraction within it, for ``u`` in [0, 1]."""
+    """Cell ``o = min(floor(u (n-1)), n-2)`` and the fraction within it, for ``u`` in [0, 1].
+
+    Unsigned indices: JAX then skips its negative-index wrapping in every gather.
+    """
     p = u * (n - 1)
     o = jnp.clip(jnp.floor(p), 0, n - 2)
-    return o.astype(jnp.int32), p - o
+    return o.astype(jnp.uint32), p - o
+
+
+#: Offsets of the four corners of a cell, in the order 00, 01 (x + 1), 10 (y + 1), 11.
+_DY = np.array([0, 0, 1, 1], np.uint32)
+_DX = np.array([0, 1, 0, 1], np.uint32)
+
+
+def _corner_weights(x: Array, y: Array) -> Array:
+    """Bilinear weights ``(..., 4)`` of the corners 00, 01, 10, 11 at fractions ``(x, y)``."""
+    return jnp.stack([(1 - x) * (1 - y), x * (1 - y), (1 - x) * y, x * y], axis=-1)
 
 
 def _bilinear(grid: Array, ux: Array, uy: Array) -> Array:
@@ -381,9 +396,21 @@ def _bilinear(grid: Array, ux: Array, uy: Array) -> Array:
     ny, nx = grid.shape
     ox, x = _cell(ux, nx)
     oy, y = _cell(uy, ny)
-    lo = (1 - x) * grid[oy, ox] + x * grid[oy, ox + 1]
-    hi = (1 - x) * grid[oy + 1, ox] + x * grid[oy + 1, ox + 1]
-    return (1 - y) * lo + y * hi
+    corners = grid[oy[..., None] + _DY, ox[..., None] + _DX]  # (..., 4), one gather
+    return jnp.sum(_corner_weights(x, y) * corners, axis=-1)
+
+
+def _blend(arr: Array, slices: tuple[Array, Array, Array], *idx: Array) -> Array:
+    """``sum_k w_k arr[p_k, t_k, *idx]`` over the parameter slices ``(p, t, w)``, each ``(..., K)``.
+
+    ``idx`` index the grid axes (shape ``(..., J)``); the result is ``(..., J) + arr``'s
+    trailing axes, in one gather.
+    """
+    p, t, w = slices
+    cell = tuple(i[..., None, :] for i in idx)
+    vals = arr[(p[..., None], t[..., None]) + cell]  # (..., K, J) + rest
+    rest = arr.ndim - 2 - len(idx)
+    return jnp.sum(w[(...,) + (None,) * (1 + rest)] * vals, axis=-2 - rest)
 
 
 class RglTable(eqx.Module):
@@ -425,9 +452,8 @@ class RglTable(eqx.Module):
     phi_i: Array
     ndf: Array
     sigma: Array
-    vndf: Array  # normalised density per (phi_i, theta_i) slice
-    vndf_cdf: Array  # conditional CDF along u1, normalised
-    vndf_marginal: Array  # marginal CDF over rows, normalised
+    vndf: Array  # [P, T, ny, nx, 2]: normalised density and conditional CDF along u1
+    vndf_rows: Array  # [P, T, ny, 2]: normalised row totals and marginal CDF over rows
     rgb: Array  # [P, T, ny, nx, 3]: channel last, gathered in one lookup
     jacobian: bool = eqx.field(static=True)
     clip: bool = eqx.field(static=True)
@@ -477,7 +503,8 @@ class RglTable(eqx.Module):
         as_jnp = lambda a: jnp.asarray(a, jnp.result_type(float))  # noqa: E731
         self.theta_i, self.phi_i = as_jnp(theta_i), as_jnp(phi_i)
         self.ndf, self.sigma = as_jnp(ndf), as_jnp(sigma)
-        self.vndf, self.vndf_cdf, self.vndf_marginal = as_jnp(d), as_jnp(cond), as_jnp(marg)
+        self.vndf = as_jnp(np.stack([d, cond], axis=-1))
+        self.vndf_rows = as_jnp(np.stack([cond[..., -1], marg], axis=-1))
         self.rgb = as_jnp(np.moveaxis(rgb, 2, -1))
         self.jacobian = bool(jacobian)
         self.clip = bool(clip)
@@ -493,6 +520,15 @@ class RglTable(eqx.Module):
         check_directions("wo", wo)
         dtype = float_dtype(wi, wo)
         wi, wo = jnp.broadcast_arrays(jnp.asarray(wi, dtype), jnp.asarray(wo, dtype))
+        return _evaluate(self, wi, wo)  # compiled once per shape and dtype, also when eager
+
+    def channels_first(self, wi: ArrayLike, wo: ArrayLike) -> Array:
+        """``f(wi, wo)`` with the channel axis first, shape ``(3, ...)``."""
+        return jnp.moveaxis(self(wi, wo), -1, 0)
+
+    def _masked(self, wi: Array, wo: Array) -> Array:
+        """``f`` of same-shape, same-dtype directions: the table over ``cos theta_i``, masked."""
+        dtype = wi.dtype
         valid = (wo[..., 2] > 0) & (wi[..., 2] > cos_floor(dtype))
         # double where: masked pairs (including wi = -wo) are evaluated at (+z, +z)
         zhat = jnp.asarray([0.0, 0.0, 1.0], dtype)
@@ -502,16 +538,10 @@ class RglTable(eqx.Module):
         f = value / b[..., 2:3]  # b.z > eps where valid, 1 elsewhere
         return jnp.where(valid[..., None], f, 0.0)
 
-    def channels_first(self, wi: ArrayLike, wo: ArrayLike) -> Array:
-        """``f(wi, wo)`` with the channel axis first, shape ``(3, ...)``."""
-        return jnp.moveaxis(self(wi, wo), -1, 0)
-
     def _cos_weighted(self, a: Array, b: Array, dtype) -> Array:
         """The table's value ``f cos theta_b`` conditioned on ``a``, both above the horizon."""
         cast = lambda x: x.astype(dtype)  # noqa: E731
-        theta_grid, phi_grid = cast(self.theta_i), cast(self.phi_i)
-        vndf, cdf, marg = cast(self.vndf), cast(self.vndf_cdf), cast(self.vndf_marginal)
-        rgb, ndf, sigma = cast(self.rgb), cast(self.ndf), cast(self.sigma)
+        vndf, rows, rgb = cast(self.vndf), cast(self.vndf_rows), cast(self.rgb)
 
         # spherical coordinates of a and of the microfacet normal m; m.z > 0 here
         m = a + b
@@ -523,58 +553,51 @@ class RglTable(eqx.Module):
         v_m = (phi_m - phi_a + jnp.pi) / (2 * jnp.pi)
         u_m = (safe_sqrt(theta_m * (2 / jnp.pi)), v_m - jnp.floor(v_m))  # isotropic: relative
 
-        # the four (phi_i, theta_i) slices around a and their weights
-        p0, p1, wp = _param(phi_grid, phi_a)
-        t0, t1, wt = _param(theta_grid, theta_a)
-        corners = (
-            (p0, t0, (1 - wp) * (1 - wt)),
-            (p0, t1, (1 - wp) * wt),
-            (p1, t0, wp * (1 - wt)),
-            (p1, t1, wp * wt),
+        # the (phi_i, theta_i) slices around a, K = 1, 2 or 4 of them, and their weights
+        pk, pw = _param(cast(self.phi_i), phi_a)
+        tk, tw = _param(cast(self.theta_i), theta_a)
+        shape = pw.shape[:-1] + (pw.shape[-1] * tw.shape[-1],)
+        slices = (
+            jnp.broadcast_to(pk[..., :, None], shape[:-1] + (pk.shape[-1], tk.shape[-1])),
+            jnp.broadcast_to(tk[..., None, :], shape[:-1] + (pk.shape[-1], tk.shape[-1])),
+            pw[..., :, None] * tw[..., None, :],
         )
+        slices = tuple(x.reshape(shape) for x in slices)
 
-        def blend(arr, *idx):
-            return sum(
-                w[(...,) + (None,) * (arr.ndim - 2 - len(idx))] * arr[(i, j) + idx]
-                for i, j, w in corners
-            )
-
-        # VNDF inversion at u_m on the blended, normalised slice (REFERENCE §9.1)
-        ny, nx = vndf.shape[2:]
+        # VNDF inversion at u_m on the blended, normalised slices (REFERENCE §9.1)
+        ny, nx = vndf.shape[2:4]
         ox, x = _cell(u_m[0], nx)
         oy, y = _cell(u_m[1], ny)
-        c0 = (1 - y) * blend(vndf, oy, ox) + y * blend(vndf, oy + 1, ox)
-        c1 = (1 - y) * blend(vndf, oy, ox + 1) + y * blend(vndf, oy + 1, ox + 1)
-        r0, r1 = blend(cdf, oy, nx - 1), blend(cdf, oy + 1, nx - 1)  # row totals
-        num = (
-            x * (c0 + 0.5 * x * (c1 - c0))
-            + (1 - y) * blend(cdf, oy, ox)
-            + y * blend(cdf, oy + 1, ox)
-        )
+        cell = _blend(vndf, slices, oy[..., None] + _DY, ox[..., None] + _DX)  # (..., 4, 2)
+        d, cdf = cell[..., 0], cell[..., 1]
+        row = _blend(rows, slices, oy[..., None] + _DY[1:3])  # rows oy, oy + 1: (..., 2, 2)
+        r0, r1, marg0 = row[..., 0, 0], row[..., 1, 0], row[..., 0, 1]
+        c0 = (1 - y) * d[..., 0] + y * d[..., 2]
+        c1 = (1 - y) * d[..., 1] + y * d[..., 3]
+        num = x * (c0 + 0.5 * x * (c1 - c0)) + (1 - y) * cdf[..., 0] + y * cdf[..., 2]
         den = (1 - y) * r0 + y * r1
         ok = den > jnp.finfo(dtype).tiny  # two rows without mass: s1 = 0
         s1 = jnp.where(ok, num / jnp.where(ok, den, 1.0), 0.0)
-        s2 = y * (r0 + 0.5 * y * (r1 - r0)) + blend(marg, oy)
+        s2 = y * (r0 + 0.5 * y * (r1 - r0)) + marg0
 
-        # rgb at s, per channel, on the blended slices
+        # rgb at s on the blended slices, all channels at once
         gy, gx = rgb.shape[2:4]
         sx, fx = _cell(s1, gx)
         sy, fy = _cell(s2, gy)
-        fx, fy = fx[..., None], fy[..., None]
-        lo = (1 - fx) * blend(rgb, sy, sx) + fx * blend(rgb, sy, sx + 1)
-        hi = (1 - fx) * blend(rgb, sy + 1, sx) + fx * blend(rgb, sy + 1, sx + 1)
-        value = (1 - fy) * lo + fy * hi
+        corners = _blend(rgb, slices, sy[..., None] + _DY, sx[..., None] + _DX)  # (..., 4, 3)
+        value = jnp.sum(_corner_weights(fx, fy)[..., None] * corners, axis=-2)
         if self.clip:
             value = jnp.maximum(value, 0.0)  # out-of-gamut spectra give small negatives
         if self.jacobian:
             # NDF over four times the projected area of the conditioned direction
-            value = value * (_bilinear(ndf, *u_m) / (4 * _bilinear(sigma, *u_a)))[..., None]
+            ratio = _bilinear(cast(self.ndf), *u_m) / (4 * _bilinear(cast(self.sigma), *u_a))
+            value = value * ratio[..., None]
         return value
 
 
 @eqx.filter_jit
 def _evaluate(table: RglTable, wi: Array, wo: Array) -> Array:
-    return table(wi, wo)
+    return table._masked(wi, wo)
 
 
 def _uniform_hemisphere(rng: np.random.Generator, n: int) -> np.ndarray:
@@ -612,7 +635,7 @@ def load_rgl(
     dtype = jnp.result_type(float)
     wi = jnp.asarray(_uniform_hemisphere(rng, int(n)), dtype)
     wo = jnp.asarray(_uniform_hemisphere(rng, int(n)), dtype)
-    values = jax.block_until_ready(_evaluate(tab, wi, wo))
+    values = jax.block_until_ready(tab(wi, wo))
     n_negative = int(np.sum(np.any(np.asarray(values) < 0, axis=-1)))
     notes = (
         ("description", tab.description),
