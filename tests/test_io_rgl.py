@@ -294,25 +294,19 @@ def test_values_and_gradients_finite_at_the_extremes(table, dtype):
 
 
 def test_forward_and_reverse_mode_agree_with_finite_differences(table):
-    """u^T J v by jax.jvp and by jax.vjp, and by central differences, at a generic pair."""
-    x0 = np.concatenate([_dir(35, 50), _dir(62, 190)])
-    rng = np.random.default_rng(2)
-    v, u = rng.normal(size=6), rng.normal(size=3)
-    f = lambda t, x: t(x[:3], x[3:])  # noqa: E731
-
-    @eqx.filter_jit
-    def both(t, x):
-        fwd = jax.jvp(lambda y: f(t, y), (x,), (v,))[1] @ u
-        rev = jax.vjp(lambda y: f(t, y), x)[1](jnp.asarray(u))[0] @ v
-        return fwd, rev
-
-    fwd, rev = both(table, jnp.asarray(x0))
+    """1^T J v by jax.jvp, by jax.grad of the channel sum, and by central differences."""
+    wi, wo = _dir(35, 50), _dir(62, 190)
+    vi, vo = np.random.default_rng(2).normal(size=(2, 3))
+    fwd = np.sum(np.asarray(jax.jvp(table, (wi, wo), (vi, vo))[1]))
+    _, (gi, go) = _value_and_grad(table, jnp.asarray(wi), jnp.asarray(wo))
+    rev = np.asarray(gi) @ vi + np.asarray(go) @ vo
     assert_allclose(fwd, rev, rtol=1e-12)
     h = 1e-6
-    fd = (np.asarray(f(table, x0 + h * v)) - np.asarray(f(table, x0 - h * v))) @ u / (2 * h)
+    plus, minus = table(wi + h * vi, wo + h * vo), table(wi - h * vi, wo - h * vo)
+    fd = np.sum(np.asarray(plus) - np.asarray(minus)) / (2 * h)
     # central differences: O(h^2) truncation on a smooth bilinear piece, O(eps/h) rounding
     assert_allclose(fwd, fd, rtol=1e-6)
-    assert abs(float(fwd)) > 1e-3
+    assert abs(fwd) > 1e-3
 
 
 ANGLE = st.sampled_from([0.0, 1e-7, 0.3, 1.0, np.pi / 2 - 1e-7, np.pi / 2, np.pi / 2 + 1e-3, 2.5])
@@ -510,6 +504,15 @@ def test_extents_beyond_the_file(tmp_path):
     data = bytearray(RAW)
     data[e["shape_at"] : e["shape_at"] + 8] = struct.pack("<Q", 2**40)  # a huge leading size
     assert _raises(_write(tmp_path, data), "past the end").offset == e["offset_at"]
+
+
+def test_huge_shape_product_regression(tmp_path):
+    """300 sizes of 2^64 - 1: once a 5800-digit byte count that could not be printed."""
+    raw = b"tensor_file\0\x01\x00" + struct.pack("<I", 1)
+    raw += struct.pack("<H", 1) + b"x" + struct.pack("<HBQ", 300, 1, 0)
+    raw += struct.pack("<300Q", *[2**64 - 1] * 300)
+    err = _raises(_write(tmp_path, raw), "past the end")
+    assert err.offset == 18 + 2 + 1 + 3 and len(str(err)) < 400
 
 
 def _replace(name, arr, code=None):

@@ -45,6 +45,11 @@ camera side, :class:`RglTable` conditions on the viewer, brdffit's ``wo``
 ``cos theta_i``, so that ``table(wi, wo)`` is ``f`` without the cosine, like
 every brdffit model.
 
+**Numerics.** Masked pairs are evaluated at ``(+z, +z)`` and discarded (double
+``where``); ``theta`` and ``phi`` use a NaN-free norm and ``atan2`` at the pole;
+``cos theta_i <= eps`` counts as the horizon, which guards the division. See
+:class:`RglTable` for the kinks of the gradient.
+
 **Not supported** (a :class:`FormatError` says so): spectral files (``spectra``
 and ``wavelengths`` instead of ``rgb``; use the ``_rgb`` version of the
 material) and anisotropic files (more than 2 ``phi_i`` values).
@@ -107,6 +112,21 @@ class _Field:
         self.shape = shape
 
 
+def _extent(itemsize: int, shape: tuple[int, ...], limit: int) -> int:
+    """Bytes of a field's data, or any number above ``limit`` once it is known to exceed it.
+
+    Stops multiplying early, so that 65535 dimensions of 2^64 stay cheap.
+    """
+    if 0 in shape:
+        return 0
+    n = itemsize
+    for k in shape:
+        n *= k
+        if n > limit:
+            return limit + 1
+    return n
+
+
 def _read_table(path: str, raw: bytes) -> dict[str, _Field]:
     """Parse the header and the field table; check that every field's data lies in the file."""
     size = len(raw)
@@ -167,12 +187,14 @@ def _read_table(path: str, raw: bytes) -> dict[str, _Field]:
         shape_at = pos
         pos += 8 * ndim
         dtype = np.dtype(DTYPES[code])
-        end = offset + dtype.itemsize * math.prod(shape)
-        if end > size:
+        nbytes = _extent(dtype.itemsize, shape, size)
+        if offset > size or nbytes > size - offset:
+            shown = list(shape[:8]) + (["..."] if ndim > 8 else [])
+            need_txt = f"{nbytes}" if nbytes <= size else f"more than {size}"
             raise FormatError(
                 path,
-                f"field {name!r} ({dtype.name}{list(shape)}): data at bytes {offset}..{end} "
-                f"extends past the end of the file ({size} bytes)",
+                f"field {name!r} ({dtype.name} {shown}): {need_txt} bytes of data from byte "
+                f"{offset} extend past the end of the file ({size} bytes)",
                 offset=offset_at,
             )
         fields[name] = _Field(name, entry, dtype_at, offset_at, shape_at, dtype, offset, shape)
@@ -304,6 +326,12 @@ def read_rgl(path, *, clip: bool = True) -> RglTable:
     empty[..., 0, 0] = ~(vndf.sum(axis=(2, 3)) > 0)
     _first(path, f["vndf"], empty, "a (phi_i, theta_i) slice with no mass starts")
     rgb = _array(path, raw, f["rgb"])
+    if f["jacobian"].dtype.kind not in "ui":
+        raise FormatError(
+            path,
+            f"field 'jacobian' has dtype {f['jacobian'].dtype.name}, expected an integer flag",
+            offset=f["jacobian"].dtype_at,
+        )
     jac = _array(path, raw, f["jacobian"], floating=False)
     description = ""
     if "description" in f and f["description"].dtype == np.uint8:
@@ -432,9 +460,13 @@ class RglTable(eqx.Module):
 
     Computes in the dtype of the directions (float32 or float64); jittable and
     vmappable. Values and gradients with respect to the directions are finite
-    everywhere, including the normal and the horizon; the interpolant is
-    piecewise bilinear, so the gradient jumps across grid lines and is zero
-    where ``f`` is masked.
+    everywhere, including the normal, the horizon and ``wi = -wo`` (zero where
+    ``f`` is masked). Kinks: the interpolant is piecewise bilinear in warped
+    coordinates, so the gradient jumps across grid lines; ``u = sqrt(2 theta/pi)``
+    has an infinite slope at ``theta = 0``, so the gradient is large (finite; zero
+    exactly there) near the mirror direction (``theta_m -> 0``) and for a viewer
+    near the normal. Toward grazing incidence ``f`` grows like ``1/cos theta_i``
+    wherever the table's ``f cos theta_i`` does not vanish there.
 
     From a file: ``brdffit.load("x_rgb.bsdf", table=True)`` or :func:`read_rgl`.
 
