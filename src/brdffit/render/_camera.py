@@ -86,7 +86,8 @@ class OrthographicCamera(_Camera):
             raise ValueError(f"`OrthographicCamera(half_width)` must be > 0, got {half_width!r}.")
         eye, right, up_, fwd = _basis(eye, target, up, "OrthographicCamera")
         self.eye, self.right, self.up, self.forward = map(jnp.asarray, (eye, right, up_, fwd))
-        self.half_width = jnp.asarray(float(half_width))
+        # from numpy, not a Python float: no traced conversion outside jit
+        self.half_width = jnp.asarray(np.asarray(float(half_width)))
 
     def project(self, p: Array, size: int) -> tuple[Array, Array, Array]:
         """Pixel coordinates ``(x_pix, y_pix)``, depth ``z_v`` and ``w = 1`` of world points."""
@@ -124,7 +125,7 @@ class PerspectiveCamera(_Camera):
             raise ValueError(f"`PerspectiveCamera(fov_deg)` must be in (0, 180), got {fov_deg!r}.")
         eye, right, up_, fwd = _basis(eye, target, up, "PerspectiveCamera")
         self.eye, self.right, self.up, self.forward = map(jnp.asarray, (eye, right, up_, fwd))
-        self.tan_half_fov = jnp.asarray(float(np.tan(np.radians(fov_deg) / 2)))
+        self.tan_half_fov = jnp.asarray(np.tan(np.radians(float(fov_deg)) / 2))
 
     def project(self, p: Array, size: int) -> tuple[Array, Array, Array]:
         """Pixel coordinates, depth ``z_v`` and ``w = z_v`` (for perspective-correct weights)."""

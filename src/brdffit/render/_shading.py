@@ -38,6 +38,7 @@ import jax.numpy as jnp
 import numpy as np
 from jax import Array, lax
 
+from .. import _aot
 from .._frame import dot, world_to_local
 from .._safe import safe_normalize, safe_sqrt
 from ._mesh import Mesh, uv_sphere
@@ -97,6 +98,17 @@ def _check(api: str, model, mesh, scene, size, dtype, need_mesh: bool):
             "(mesh.sphere is None for a loaded OBJ)."
         )
     return mesh, scene, int(size), dtype
+
+
+def _cached(mode: str, shader, *args):
+    """``shader(*args)`` through an ahead-of-time export on disk (:mod:`brdffit._aot`).
+
+    A fresh process then skips tracing and lowering the shader; the key covers the
+    brdffit and equinox sources (the model classes and eqx.Module), the arguments'
+    structure, shapes and dtypes, and the static size and dtype.
+    """
+    key = ("shader 1", _aot.fingerprint("equinox"))
+    return _aot.cached_call(f"render.{mode}", key, shader, *args)
 
 
 @functools.cache
@@ -184,7 +196,7 @@ def flat_shading(
 ):
     """Flat shading: one Newell normal and one colour per face; radiance ``(size, size, C)``."""
     mesh, scene, size, dtype = _check("flat_shading", model, mesh, scene, size, dtype, True)
-    return _flat(model, mesh, scene, size, dtype)
+    return _cached("flat", _flat, model, mesh, scene, size, dtype)
 
 
 def gouraud_shading(
@@ -192,7 +204,7 @@ def gouraud_shading(
 ):
     """Gouraud shading: colours at the vertices, interpolated; ``(size, size, C)``."""
     mesh, scene, size, dtype = _check("gouraud_shading", model, mesh, scene, size, dtype, True)
-    return _gouraud(model, mesh, scene, size, dtype)
+    return _cached("gouraud", _gouraud, model, mesh, scene, size, dtype)
 
 
 def phong_shading(
@@ -200,13 +212,13 @@ def phong_shading(
 ):
     """Phong shading: normals interpolated and renormalised, BRDF per pixel. ``(size, size, C)``."""
     mesh, scene, size, dtype = _check("phong_shading", model, mesh, scene, size, dtype, True)
-    return _phong(model, mesh, scene, size, dtype)
+    return _cached("phong", _phong, model, mesh, scene, size, dtype)
 
 
 def exact(model, mesh: Mesh | None = None, scene: Scene | None = None, *, size=256, dtype=None):
     """The analytic sphere behind ``mesh`` (``mesh.sphere``), ray-cast per pixel."""
     mesh, scene, size, dtype = _check("exact", model, mesh, scene, size, dtype, False)
-    return _exact(model, mesh.sphere, scene, size, dtype)
+    return _cached("exact", _exact, model, mesh.sphere, scene, size, dtype)
 
 
 #: Shading mode name -> shader.

@@ -1,0 +1,327 @@
+"""Ahead-of-time exports on disk, so that a fresh process skips Python tracing and lowering.
+
+:func:`cached_call` runs a jitted function through a :mod:`jax.export` serialisation
+(StableHLO) kept on disk. The first process to call it with a given key traces and
+lowers the function once, serialises the export and writes it atomically; every later
+process deserialises it and calls it, so the only work left is the XLA compilation,
+which JAX's persistent compilation cache then answers.
+
+Where the files go: ``$BRDFFIT_CACHE_DIR/aot``, or ``aot`` inside JAX's
+``jax_compilation_cache_dir`` when that is set (the CLI sets it). With neither, or
+with ``BRDFFIT_CACHE_DIR=off``, :func:`cached_call` is the plain jitted call.
+
+The key of an export holds everything that can change the traced program:
+
+- the caller's ``name`` and ``key`` (its static configuration and code version);
+- a content hash of the Python source of the top-level package of ``fn`` and of
+  every pytree node type in the arguments (:func:`fingerprint`), so that an edited
+  source file is never served a stale export;
+- the jax and jaxlib versions, the default backend and the config flags that change
+  tracing (x64, promotion rules, matmul precision, PRNG);
+- the argument pytree structure (with qualified node type names and static fields),
+  the shape, dtype and weak type of every array leaf, and the value of every non-array
+  leaf (which, as in ``eqx.filter_jit``, is static).
+
+A file stores its full key beside a checksum of the export; an entry whose key text
+or checksum does not match is ignored and rewritten. Any failure on the way (no
+cache folder, an unserialisable output pytree, a disk error, a corrupt file, a call
+under a JAX transformation) falls back to calling ``fn`` itself.
+
+This module imports nothing from brdffit, so any layer may use it.
+"""
+
+from __future__ import annotations
+
+import collections
+import contextlib
+import hashlib
+import importlib.util
+import logging
+import os
+import re
+import struct
+import sys
+import tempfile
+from collections.abc import Callable
+from typing import Any
+
+import jax
+import numpy as np
+
+__all__ = ["cached_call", "cache_dir", "fingerprint", "forget", "STATS"]
+
+_log = logging.getLogger(__name__)
+
+#: File layout version; bump it when the layout below changes.
+_MAGIC = b"brdffit-aot 1\n"
+
+#: Counts of what :func:`cached_call` did in this process: ``"hit"`` (an export
+#: loaded from disk), ``"miss"`` (exported and written), ``"memo"`` (already loaded in
+#: this process), ``"plain"`` (no cache folder, or called under a transformation) and
+#: ``"fallback"`` (the disk path failed; ``fn`` ran instead).
+STATS: collections.Counter = collections.Counter()
+
+#: digest -> jitted callable of the loaded export, or None where the disk path failed.
+_MEMO: dict[str, Callable | None] = {}
+_FINGERPRINTS: dict[str, str] = {}
+
+#: Non-array leaves whose repr is their value: only these may be baked into a key.
+_PLAIN = (type(None), bool, int, float, complex, str, bytes, np.dtype)
+
+#: JAX config flags that change what tracing produces.
+_FLAGS = (
+    "jax_enable_x64",
+    "jax_numpy_rank_promotion",
+    "jax_numpy_dtype_promotion",
+    "jax_default_matmul_precision",
+    "jax_default_prng_impl",
+)
+
+
+class _Unkeyable(Exception):
+    """The arguments hold something whose value a key cannot name exactly."""
+
+
+def cache_dir() -> str | None:
+    """The folder of the exports, or ``None`` when the disk path is off."""
+    env = os.environ.get("BRDFFIT_CACHE_DIR")
+    if env == "off":
+        return None
+    base = env or jax.config.jax_compilation_cache_dir
+    if not base or "://" in base:  # a remote compilation cache is not a local folder
+        return None
+    return os.path.join(base, "aot")
+
+
+def fingerprint(package: str) -> str:
+    """Hex digest of the ``.py`` sources of top-level package (or module) ``package``.
+
+    Computed once per process. A package that cannot be found hashes as its name, so
+    its code is not covered; the caller should then put a version in ``key``.
+    """
+    top = package.split(".")[0]
+    if top not in _FINGERPRINTS:
+        digest = hashlib.sha256(top.encode())
+        mod = sys.modules.get(top)
+        spec = getattr(mod, "__spec__", None) or importlib.util.find_spec(top)
+        if spec is not None and spec.submodule_search_locations:
+            roots = list(spec.submodule_search_locations)
+            files = sorted(
+                os.path.join(d, f)
+                for root in roots
+                for d, _, names in os.walk(root)
+                for f in names
+                if f.endswith(".py")
+            )
+        elif spec is not None and spec.origin and spec.origin.endswith(".py"):
+            roots, files = [os.path.dirname(spec.origin)], [spec.origin]
+        else:
+            roots, files = [], []
+        for path in files:
+            digest.update(os.path.relpath(path, roots[0]).encode() + b"\0")
+            with open(path, "rb") as fh:
+                digest.update(hashlib.sha256(fh.read()).digest())
+        _FINGERPRINTS[top] = digest.hexdigest()
+    return _FINGERPRINTS[top]
+
+
+def forget() -> None:
+    """Drop what this process has loaded, as a fresh process starts (the files stay)."""
+    _MEMO.clear()
+    _FINGERPRINTS.clear()
+
+
+def cached_call(name: str, key: Any, fn: Callable, *args):
+    """``fn(*args)``, through an export on disk of ``fn`` traced at these arguments.
+
+    Args:
+        name: what the function is, for the file name (letters, digits, ``._-``).
+        key: the static configuration and code version that ``fn``'s program depends
+            on beyond its arguments, e.g. a tuple of strings and numbers, and a
+            :func:`fingerprint` of each package ``fn`` calls into that is neither its
+            own nor that of an argument's type (such as ``"optimistix"``). Its ``repr``
+            must name its value exactly.
+        fn: a jitted function (``jax.jit`` or ``eqx.filter_jit``); it is what runs when
+            the disk path is off or fails, and what is exported otherwise.
+        *args: pytrees; array leaves (jax or numpy arrays and scalars) are the exported
+            function's inputs, every other leaf is static and part of the key.
+
+    Returns:
+        What ``fn(*args)`` returns. The outputs must be arrays in tuples, lists or
+        dicts for the export to serialise; other outputs fall back to ``fn``.
+
+    Under a JAX transformation (``grad``, ``vmap``, an outer ``jit``) the arguments are
+    tracers, and ``fn`` is called directly. The exported function has no derivative
+    rule of its own: differentiate ``fn``, not this call.
+    """
+    leaves, treedef = jax.tree_util.tree_flatten(args)
+    folder = cache_dir()
+    if folder is None or any(isinstance(x, jax.core.Tracer) for x in leaves):
+        STATS["plain"] += 1
+        return fn(*args)
+    dynamic = [_is_array(x) for x in leaves]
+    try:
+        text = _key_text(name, key, fn, treedef, leaves, dynamic)
+    except _Unkeyable as err:
+        _log.info("aot %s: not keyable (%s); plain call", name, err)
+        STATS["fallback"] += 1
+        return fn(*args)
+    digest = hashlib.sha256(text.encode()).hexdigest()
+    inputs = [x for x, d in zip(leaves, dynamic, strict=True) if d]
+    if digest in _MEMO:
+        call = _MEMO[digest]
+        STATS["memo"] += 1
+    else:
+        safe = re.sub(r"[^A-Za-z0-9._-]", "_", name)
+        path = os.path.join(folder, f"{safe}-{digest[:32]}.jaxexport")
+        try:
+            call = _load(path, text, inputs, safe)
+            if call is None:
+                call = _export(path, text, fn, treedef, leaves, dynamic, safe)
+                STATS["miss"] += 1
+            else:
+                STATS["hit"] += 1
+        except Exception as err:  # any failure of the disk path: the plain call
+            _log.info("aot %s: %s: %s; plain call", name, type(err).__name__, err)
+            call = None
+        _MEMO[digest] = call
+    if call is not None:
+        try:
+            return call(*inputs)
+        except Exception as err:
+            _log.info("aot %s: call failed (%s: %s); plain call", name, type(err).__name__, err)
+            _MEMO[digest] = None
+    STATS["fallback"] += 1
+    return fn(*args)
+
+
+def _is_array(x) -> bool:
+    return isinstance(x, jax.Array | np.ndarray | np.generic)
+
+
+def _type_name(t: type) -> str:
+    return f"{t.__module__}.{t.__qualname__}"
+
+
+def _describe(treedef, types: set) -> str:
+    """The structure of ``treedef`` with qualified node type names and their static data."""
+    data = treedef.node_data()
+    if data is None:
+        return "*"
+    node_type, aux = data
+    types.add(node_type)
+    aux_text = repr(aux)
+    if " at 0x" in aux_text:  # an object's address: not the same in the next process
+        raise _Unkeyable(f"static data of {_type_name(node_type)} is {aux_text}")
+    children = ",".join(_describe(c, types) for c in treedef.children())
+    return f"{_type_name(node_type)}[{aux_text}]({children})"
+
+
+def _key_text(name, key, fn, treedef, leaves, dynamic) -> str:
+    key_text = repr(key)
+    if " at 0x" in key_text:
+        raise _Unkeyable(f"key {key_text}")
+    types: set = set()
+    structure = _describe(treedef, types)
+    parts = []
+    for x, d in zip(leaves, dynamic, strict=True):
+        if d:
+            aval = jax.typeof(x) if isinstance(x, jax.Array) else None
+            weak = bool(getattr(aval, "weak_type", False))
+            parts.append(f"{np.shape(x)}:{x.dtype}:{'w' if weak else ''}")
+        elif isinstance(x, _PLAIN):
+            parts.append(f"={type(x).__name__}:{x!r}")
+        else:
+            raise _Unkeyable(f"a static leaf of type {_type_name(type(x))}")
+    target = getattr(fn, "__wrapped__", fn)
+    packages = {getattr(target, "__module__", None) or "", *(t.__module__ for t in types)}
+    tops = sorted({p.split(".")[0] for p in packages} - {"", "builtins"})
+    code = ",".join(f"{p}:{fingerprint(p)}" for p in tops)
+    flags = ",".join(f"{f}={getattr(jax.config, f)!r}" for f in _FLAGS)
+    env = f"jax {jax.__version__} jaxlib {jax.lib.__version__} {jax.default_backend()} {flags}"
+    fn_name = f"{getattr(target, '__module__', '?')}.{getattr(target, '__qualname__', '?')}"
+    return "\n".join([name, key_text, fn_name, code, env, structure, ";".join(parts)])
+
+
+def _jitted(exported, safe: str) -> Callable:
+    def run(*inputs):
+        return exported.call(*inputs)
+
+    run.__name__ = run.__qualname__ = "aot_" + safe.replace(".", "_").replace("-", "_")
+    return jax.jit(run)
+
+
+def _load(path: str, text: str, inputs: list, safe: str) -> Callable | None:
+    """The jitted export stored at ``path`` for key ``text``; None if absent or not it."""
+    try:
+        with open(path, "rb") as fh:
+            raw = fh.read()
+    except FileNotFoundError:
+        return None
+    blob = _unpack(raw, text)
+    if blob is None:
+        _log.info("aot: %s is corrupt or for another key; exporting again", path)
+        return None
+    exported = jax.export.deserialize(bytearray(blob))
+    avals = exported.in_avals
+    if len(avals) != len(inputs) or any(
+        tuple(a.shape) != np.shape(x) or a.dtype != x.dtype
+        for a, x in zip(avals, inputs, strict=True)
+    ):
+        _log.info("aot: %s takes other inputs; exporting again", path)
+        return None
+    return _jitted(exported, safe)
+
+
+def _export(path, text, fn, treedef, leaves, dynamic, safe) -> Callable:
+    """Trace and lower ``fn`` at these arguments, write the export, return it jitted."""
+    static = [None if d else x for x, d in zip(leaves, dynamic, strict=True)]
+
+    def flat(*inputs):
+        it = iter(inputs)
+        full = [next(it) if d else s for s, d in zip(static, dynamic, strict=True)]
+        return fn(*jax.tree_util.tree_unflatten(treedef, full))
+
+    flat.__name__ = flat.__qualname__ = safe.replace(".", "_").replace("-", "_")
+    inputs = [x for x, d in zip(leaves, dynamic, strict=True) if d]
+    blob = bytes(jax.export.export(jax.jit(flat))(*inputs).serialize())
+    # Run what the next process will load, so that the compilation cache entry written
+    # now is the one it looks up.
+    exported = jax.export.deserialize(bytearray(blob))
+    os.makedirs(os.path.dirname(path), exist_ok=True)
+    _write_atomic(path, _pack(text, blob))
+    return _jitted(exported, safe)
+
+
+def _pack(text: str, blob: bytes) -> bytes:
+    key = text.encode()
+    return _MAGIC + struct.pack("<Q", len(key)) + key + hashlib.sha256(blob).digest() + blob
+
+
+def _unpack(raw: bytes, text: str) -> bytes | None:
+    """The export in ``raw`` if its key is ``text`` and its checksum holds, else None."""
+    head = len(_MAGIC) + 8
+    if len(raw) < head or not raw.startswith(_MAGIC):
+        return None
+    (n,) = struct.unpack("<Q", raw[len(_MAGIC) : head])
+    key, rest = raw[head : head + n], raw[head + n :]
+    if key != text.encode() or len(rest) < 32:
+        return None
+    checksum, blob = rest[:32], rest[32:]
+    return blob if hashlib.sha256(blob).digest() == checksum else None
+
+
+def _write_atomic(path: str, data: bytes) -> None:
+    """Write ``data`` to a temporary file beside ``path``, then move it onto ``path``."""
+    fd, tmp = tempfile.mkstemp(dir=os.path.dirname(path), prefix=".aot-", suffix=".tmp")
+    try:
+        with os.fdopen(fd, "wb") as fh:
+            fh.write(data)
+        mask = os.umask(0)
+        os.umask(mask)
+        os.chmod(tmp, 0o666 & ~mask)  # mkstemp makes 0600; give the usual mode
+        os.replace(tmp, path)
+    except BaseException:
+        with contextlib.suppress(OSError):
+            os.unlink(tmp)
+        raise

@@ -1,0 +1,273 @@
+"""brdffit._aot: exports on disk match plain jit, hit across processes, never go stale."""
+
+import os
+import subprocess
+import sys
+import textwrap
+
+import equinox as eqx
+import jax
+import jax.numpy as jnp
+import numpy as np
+import pytest
+
+import brdffit as bf
+from brdffit import _aot
+
+
+class Lobe(eqx.Module):
+    """A small model-like pytree: array leaves and a static field."""
+
+    a: jax.Array
+    b: jax.Array
+    kind: str = eqx.field(static=True, default="exp")
+
+
+def make_fn():
+    """A fresh function object each call, the same code: what a new process sees."""
+
+    @eqx.filter_jit
+    def fn(lobe, x, n):
+        y = lobe.a * jnp.exp(-lobe.b * x) if lobe.kind == "exp" else lobe.a / (1 + lobe.b * x)
+        return {"sum": jnp.sum(y) * n, "y": y}
+
+    return fn
+
+
+def args(size=5, kind="exp", n=3):
+    lobe = Lobe(jnp.asarray(2.0), jnp.asarray([0.5, 1.5]), kind)
+    x = np.linspace(0.0, 1.0, size)[:, None]
+    return lobe, x, n
+
+
+@pytest.fixture
+def cache(tmp_path, monkeypatch):
+    monkeypatch.setenv("BRDFFIT_CACHE_DIR", str(tmp_path))
+    _aot.forget()
+    _aot.STATS.clear()
+    yield tmp_path / "aot"
+    _aot.forget()
+
+
+def files(folder):
+    return sorted(os.listdir(folder)) if folder.exists() else []
+
+
+def assert_same(out, ref):
+    for leaf, want in zip(jax.tree.leaves(out), jax.tree.leaves(ref), strict=True):
+        assert not np.any(np.isnan(leaf))
+        np.testing.assert_array_equal(leaf, want)
+
+
+def test_same_results_as_plain_jit(cache):
+    fn = make_fn()
+    ref = fn(*args())
+    out = _aot.cached_call("test.lobe", ("v1",), fn, *args())
+    assert _aot.STATS == {"miss": 1}
+    assert_same(out, ref)
+    assert out["y"].dtype == ref["y"].dtype == jnp.float64
+    again = _aot.cached_call("test.lobe", ("v1",), fn, *args())
+    assert _aot.STATS == {"miss": 1, "memo": 1}
+    assert_same(again, ref)
+    assert len(files(cache)) == 1
+
+
+def test_a_fresh_process_loads_from_disk(cache):
+    ref = make_fn()(*args())
+    _aot.cached_call("test.lobe", ("v1",), make_fn(), *args())
+    _aot.forget()  # what a new process has: the files, nothing in memory
+    out = _aot.cached_call("test.lobe", ("v1",), make_fn(), *args())
+    assert _aot.STATS == {"miss": 1, "hit": 1}
+    assert_same(out, ref)
+
+
+@pytest.mark.parametrize(
+    "change",
+    [
+        {"key": ("v2",)},
+        {"name": "test.other"},
+        {"size": 6},  # another shape
+        {"kind": "rational"},  # a static field of a node
+        {"n": 4},  # a static leaf
+    ],
+)
+def test_a_changed_key_misses(cache, change):
+    name, key = change.pop("name", "test.lobe"), change.pop("key", ("v1",))
+    _aot.cached_call("test.lobe", ("v1",), make_fn(), *args())
+    _aot.forget()
+    ref = make_fn()(*args(**change))
+    out = _aot.cached_call(name, key, make_fn(), *args(**change))
+    assert _aot.STATS == {"miss": 2}
+    assert_same(out, ref)
+    assert len(files(cache)) == 2
+
+
+def test_another_dtype_misses(cache):
+    lobe, x, n = args()
+    _aot.cached_call("test.lobe", (), make_fn(), lobe, x, n)
+    _aot.forget()
+    out = _aot.cached_call("test.lobe", (), make_fn(), lobe, x.astype(np.float32), n)
+    assert _aot.STATS == {"miss": 2}
+    assert_same(out, make_fn()(lobe, x.astype(np.float32), n))
+
+
+@pytest.mark.parametrize("damage", ["garbage", "truncated", "flipped", "empty"])
+def test_a_corrupt_file_is_exported_again(cache, damage):
+    ref = make_fn()(*args())
+    _aot.cached_call("test.lobe", (), make_fn(), *args())
+    (name,) = files(cache)
+    path = cache / name
+    raw = path.read_bytes()
+    bad = {
+        "garbage": b"not an export",
+        "truncated": raw[: len(raw) // 2],
+        "flipped": raw[:-10] + bytes(b ^ 0xFF for b in raw[-10:]),
+        "empty": b"",
+    }[damage]
+    path.write_bytes(bad)
+    _aot.forget()
+    out = _aot.cached_call("test.lobe", (), make_fn(), *args())
+    assert _aot.STATS == {"miss": 2}
+    assert_same(out, ref)
+    assert path.read_bytes()[:20] == raw[:20]  # rewritten: the next process loads it
+    _aot.forget()
+    assert_same(_aot.cached_call("test.lobe", (), make_fn(), *args()), ref)
+    assert _aot.STATS == {"miss": 2, "hit": 1}
+
+
+def test_an_entry_for_another_key_is_not_served(cache):
+    """A file under the right name but holding another key (a digest collision) is ignored."""
+    _aot.cached_call("test.lobe", ("a",), make_fn(), *args())
+    (first,) = files(cache)
+    _aot.cached_call("test.lobe", ("b",), make_fn(), *args(kind="rational"))
+    second = next(f for f in files(cache) if f != first)
+    os.replace(cache / second, cache / first)  # first's name now holds the rational export
+    _aot.forget()
+    out = _aot.cached_call("test.lobe", ("a",), make_fn(), *args())
+    assert _aot.STATS["miss"] == 3
+    assert_same(out, make_fn()(*args()))
+
+
+def test_an_unwritable_folder_falls_back(tmp_path, monkeypatch):
+    blocker = tmp_path / "file"
+    blocker.write_text("a file where the folder should be")
+    monkeypatch.setenv("BRDFFIT_CACHE_DIR", str(blocker))
+    _aot.forget()
+    _aot.STATS.clear()
+    out = _aot.cached_call("test.lobe", (), make_fn(), *args())
+    assert _aot.STATS == {"fallback": 1}
+    assert_same(out, make_fn()(*args()))
+
+
+def test_off_disables(cache, monkeypatch):
+    monkeypatch.setenv("BRDFFIT_CACHE_DIR", "off")
+    assert _aot.cache_dir() is None
+    out = _aot.cached_call("test.lobe", (), make_fn(), *args())
+    assert _aot.STATS == {"plain": 1}
+    assert_same(out, make_fn()(*args()))
+    assert not cache.parent.exists() or files(cache.parent) == []
+
+
+def test_the_folder_follows_the_environment_then_jax(tmp_path, monkeypatch):
+    monkeypatch.setenv("BRDFFIT_CACHE_DIR", str(tmp_path))
+    assert _aot.cache_dir() == os.path.join(str(tmp_path), "aot")
+    monkeypatch.delenv("BRDFFIT_CACHE_DIR")
+    jax_dir = jax.config.jax_compilation_cache_dir
+    expected = None if not jax_dir else os.path.join(jax_dir, "aot")
+    assert _aot.cache_dir() == expected
+
+
+def test_under_a_transformation_fn_is_called(cache):
+    fn = make_fn()
+    lobe, x, n = args()
+
+    def loss(a, through_aot):
+        lb = eqx.tree_at(lambda m: m.a, lobe, a)
+        call = _aot.cached_call if through_aot else lambda name, key, f, *a: f(*a)
+        return call("test.lobe", (), fn, lb, x, n)["sum"]
+
+    g = jax.grad(loss)(jnp.asarray(2.0), True)
+    assert _aot.STATS == {"plain": 1}
+    assert g == jax.grad(loss)(jnp.asarray(2.0), False)
+    assert files(cache) == []
+
+
+def test_unkeyable_static_leaf_falls_back(cache):
+    fn = eqx.filter_jit(lambda x, f: f(x))
+    out = _aot.cached_call("test.fn", (), fn, np.ones(3), jnp.sin)
+    assert _aot.STATS == {"fallback": 1}
+    np.testing.assert_array_equal(out, np.sin(np.ones(3)))
+    assert files(cache) == []
+
+
+def test_an_edited_source_file_is_a_new_key(cache, tmp_path, monkeypatch):
+    """The code fingerprint covers the package that defines fn: an edit never serves stale."""
+    pkg = tmp_path / "src" / "aotpkg"
+    pkg.mkdir(parents=True)
+    (pkg / "__init__.py").write_text("")
+    (pkg / "ops.py").write_text(
+        "import jax\n\n@jax.jit\ndef fn(x):\n    return SCALE * x\n\nSCALE = 2.0\n"
+    )
+    monkeypatch.syspath_prepend(str(tmp_path / "src"))
+    import aotpkg.ops
+
+    x = np.arange(3.0)
+    np.testing.assert_array_equal(_aot.cached_call("test.pkg", (), aotpkg.ops.fn, x), 2 * x)
+    (pkg / "ops.py").write_text(
+        "import jax\n\n@jax.jit\ndef fn(x):\n    return SCALE * x\n\nSCALE = 3.0\n"
+    )
+    del sys.modules["aotpkg.ops"], sys.modules["aotpkg"]
+    import aotpkg.ops  # noqa: F811  (a new process would import the edited file)
+
+    _aot.forget()
+    np.testing.assert_array_equal(_aot.cached_call("test.pkg", (), aotpkg.ops.fn, x), 3 * x)
+    assert _aot.STATS == {"miss": 2}
+
+
+# flat and gouraud go through the same helper and rasterizer as phong; each mode here
+# costs two compilations of the shader (the export's and the plain one).
+@pytest.mark.parametrize("shading", ["phong", "exact"])
+def test_renders_through_the_export_are_identical(cache, monkeypatch, shading):
+    model = bf.CookTorrance(kd=0.1, ks=0.8, m=0.2, eta=1.6)
+    ref = np.asarray(bf.render(model, shading, "uv-sphere", tessellation=8, size=24))
+    assert _aot.STATS["miss"] == 1
+    _aot.forget()
+    out = np.asarray(bf.render(model, shading, "uv-sphere", tessellation=8, size=24))
+    assert _aot.STATS["hit"] == 1
+    assert not np.any(np.isnan(out))
+    assert np.any(out > 0)
+    monkeypatch.setenv("BRDFFIT_CACHE_DIR", "off")
+    plain = np.asarray(bf.render(model, shading, "uv-sphere", tessellation=8, size=24))
+    np.testing.assert_array_equal(out, plain)
+    np.testing.assert_array_equal(ref, plain)
+
+
+def test_a_second_process_hits(cache):
+    """A real fresh process finds the export the first wrote, and computes the same image."""
+    script = textwrap.dedent(
+        """
+        import jax
+        jax.config.update("jax_enable_x64", True)
+        import numpy as np
+        import brdffit as bf
+        from brdffit import _aot
+        model = bf.Lambert(kd=[0.2, 0.5, 0.8])
+        img = np.asarray(bf.render(model, "exact", size=16))
+        np.save(__import__("sys").argv[1], img)
+        print(dict(_aot.STATS))
+        """
+    )
+    outs = []
+    for k in range(2):
+        path = cache.parent / f"img{k}.npy"
+        run = subprocess.run(
+            [sys.executable, "-c", script, str(path)],
+            capture_output=True,
+            text=True,
+            env={**os.environ, "BRDFFIT_CACHE_DIR": str(cache.parent)},
+            check=True,
+        )
+        outs.append((run.stdout.strip(), np.load(path)))
+    assert outs[0][0] == "{'miss': 1}"
+    assert outs[1][0] == "{'hit': 1}"
+    np.testing.assert_array_equal(outs[0][1], outs[1][1])
