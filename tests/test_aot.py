@@ -192,6 +192,40 @@ def test_under_a_transformation_fn_is_called(cache):
     assert files(cache) == []
 
 
+def test_lapack_custom_calls_are_exported(cache):
+    """lineax's QR solve calls LAPACK's ormqr, which export refuses by default.
+
+    ``throw=False``: with ``throw=True`` lineax checks the result with a host callback,
+    which no export can hold (the call then falls back, as the next test shows).
+    """
+    import lineax as lx
+
+    @jax.jit
+    def solve(a, b):
+        return lx.linear_solve(lx.MatrixLinearOperator(a), b, lx.QR(), throw=False).value
+
+    a = np.array([[3.0, 1.0], [1.0, 2.0], [0.5, 0.25]])
+    b = np.array([1.0, 2.0, 0.5])
+    ref = solve(a, b)
+    out = _aot.cached_call("test.qr", (), solve, a, b)
+    _aot.forget()
+    again = _aot.cached_call("test.qr", (), solve, a, b)
+    assert _aot.STATS == {"miss": 1, "hit": 1}
+    np.testing.assert_allclose(out, ref, rtol=1e-14)  # the same program, recompiled
+    np.testing.assert_array_equal(again, out)
+
+
+def test_a_host_callback_falls_back(cache):
+    @jax.jit
+    def fn(x):
+        return jax.pure_callback(np.sin, jax.ShapeDtypeStruct(x.shape, x.dtype), x) + 1
+
+    out = _aot.cached_call("test.callback", (), fn, np.ones(3))
+    assert _aot.STATS == {"fallback": 1}
+    np.testing.assert_array_equal(out, np.sin(np.ones(3)) + 1)
+    assert files(cache) == []
+
+
 def test_unkeyable_static_leaf_falls_back(cache):
     fn = eqx.filter_jit(lambda x, f: f(x))
     out = _aot.cached_call("test.fn", (), fn, np.ones(3), jnp.sin)

@@ -15,7 +15,8 @@ The key of an export holds everything that can change the traced program:
 - the caller's ``name`` and ``key`` (its static configuration and code version);
 - a content hash of the Python source of the top-level package of ``fn`` and of
   every pytree node type in the arguments (:func:`fingerprint`), so that an edited
-  source file is never served a stale export;
+  source file is never served a stale export (code without a source file, such as
+  ``python -c``, is not exported at all);
 - the jax and jaxlib versions, the default backend and the config flags that change
   tracing (x64, promotion rules, matmul precision, PRNG);
 - the argument pytree structure (with qualified node type names and static fields),
@@ -96,33 +97,46 @@ def cache_dir() -> str | None:
 def fingerprint(package: str) -> str:
     """Hex digest of the ``.py`` sources of top-level package (or module) ``package``.
 
-    Computed once per process. A package that cannot be found hashes as its name, so
-    its code is not covered; the caller should then put a version in ``key``.
+    Computed once per process. ``"__main__"`` is the script's file.
+
+    Raises:
+        ValueError: no Python source is found for ``package`` (code given with
+            ``python -c`` or typed at the prompt, a module without ``.py`` files).
     """
     top = package.split(".")[0]
     if top not in _FINGERPRINTS:
+        root, files = _sources(top)
         digest = hashlib.sha256(top.encode())
-        mod = sys.modules.get(top)
-        spec = getattr(mod, "__spec__", None) or importlib.util.find_spec(top)
-        if spec is not None and spec.submodule_search_locations:
-            roots = list(spec.submodule_search_locations)
-            files = sorted(
-                os.path.join(d, f)
-                for root in roots
-                for d, _, names in os.walk(root)
-                for f in names
-                if f.endswith(".py")
-            )
-        elif spec is not None and spec.origin and spec.origin.endswith(".py"):
-            roots, files = [os.path.dirname(spec.origin)], [spec.origin]
-        else:
-            roots, files = [], []
         for path in files:
-            digest.update(os.path.relpath(path, roots[0]).encode() + b"\0")
+            digest.update(os.path.relpath(path, root).encode() + b"\0")
             with open(path, "rb") as fh:
                 digest.update(hashlib.sha256(fh.read()).digest())
         _FINGERPRINTS[top] = digest.hexdigest()
     return _FINGERPRINTS[top]
+
+
+def _sources(top: str) -> tuple[str, list[str]]:
+    """The folder and the sorted ``.py`` files of top-level package or module ``top``."""
+    mod = sys.modules.get(top)
+    try:
+        spec = getattr(mod, "__spec__", None) or importlib.util.find_spec(top)
+    except (ImportError, ValueError):  # __main__ of python -c has no spec
+        spec = None
+    if spec is not None and spec.submodule_search_locations:
+        roots = list(spec.submodule_search_locations)
+        files = sorted(
+            os.path.join(d, f)
+            for root in roots
+            for d, _, names in os.walk(root)
+            for f in names
+            if f.endswith(".py")
+        )
+        if files:
+            return roots[0], files
+    origin = spec.origin if spec is not None else getattr(mod, "__file__", None)
+    if origin and origin.endswith(".py") and os.path.isfile(origin):
+        return os.path.dirname(origin), [origin]
+    raise ValueError(f"no Python source found for {top!r}")
 
 
 def forget() -> None:
@@ -236,7 +250,10 @@ def _key_text(name, key, fn, treedef, leaves, dynamic) -> str:
     target = getattr(fn, "__wrapped__", fn)
     packages = {getattr(target, "__module__", None) or "", *(t.__module__ for t in types)}
     tops = sorted({p.split(".")[0] for p in packages} - {"", "builtins"})
-    code = ",".join(f"{p}:{fingerprint(p)}" for p in tops)
+    try:
+        code = ",".join(f"{p}:{fingerprint(p)}" for p in tops)
+    except ValueError as err:  # code without a source file cannot be keyed
+        raise _Unkeyable(str(err)) from None
     flags = ",".join(f"{f}={getattr(jax.config, f)!r}" for f in _FLAGS)
     env = f"jax {jax.__version__} jaxlib {jax.lib.__version__} {jax.default_backend()} {flags}"
     fn_name = f"{getattr(target, '__module__', '?')}.{getattr(target, '__qualname__', '?')}"
@@ -284,7 +301,21 @@ def _export(path, text, fn, treedef, leaves, dynamic, safe) -> Callable:
 
     flat.__name__ = flat.__qualname__ = safe.replace(".", "_").replace("-", "_")
     inputs = [x for x, d in zip(leaves, dynamic, strict=True) if d]
-    blob = bytes(jax.export.export(jax.jit(flat))(*inputs).serialize())
+    jitted, checks = jax.jit(flat), []
+    while True:
+        try:
+            exported = jax.export.export(jitted, disabled_checks=checks)(*inputs)
+            break
+        except ValueError as err:
+            # A custom call target without a cross-version guarantee (LAPACK's ormqr,
+            # say) is refused by default. An export here is only ever read by the
+            # same jax and jaxlib (they are in the key), so allow the targets named.
+            named = set(re.findall(r"custom_call @([\w.$-]+)", str(err)))
+            new = sorted(named - {c.is_custom_call() for c in checks})
+            if "no compatibility guarantees" not in str(err) or not new:
+                raise
+            checks += [jax.export.DisabledSafetyCheck.custom_call(t) for t in new]
+    blob = bytes(exported.serialize())
     # Run what the next process will load, so that the compilation cache entry written
     # now is the one it looks up.
     exported = jax.export.deserialize(bytearray(blob))
