@@ -444,16 +444,18 @@ def smith_g_height_correlated(
 
     Returns:
         ``G`` in ``[0, 1]``, broadcast shape; 0 where ``ci``, ``co`` or ``cd`` is at
-        or below 0.
+        or below 0, and where ``G1i + G1o - G1i G1o <= eps`` (both directions within
+        about ``eps alpha / 2`` of the horizon; the exact ``G`` is below eps there).
 
     Raises:
         ValueError: for an unknown ``distribution``.
     """
     ci, co, cd, alpha = _asfloat(cos_theta_i, cos_theta_o, cos_theta_d, alpha)
     g1i, g1o = _smith_g1_pair("smith_g_height_correlated", distribution, ci, co, alpha)
-    den = g1i + g1o - g1i * g1o  # = 1 - (1 - G1i)(1 - G1o) >= max(G1i, G1o)
-    ok = (cd > 0) & (den > 0)
-    return jnp.where(ok, g1i * g1o / jnp.where(ok, den, 1.0), 0.0)
+    # den = 1 - (1 - G1i)(1 - G1o) >= max(G1i, G1o); where den <= eps, G <= den is
+    # returned as 0 (the gradient's den^2 would underflow in float32)
+    den = g1i + g1o - g1i * g1o
+    return jnp.where(cd > 0, safe_div(g1i * g1o, den), 0.0)
 
 
 def fresnel_dielectric(
@@ -532,9 +534,9 @@ def fresnel_conductor(
     These are Mitsuba 3's ``fresnel_conductor`` terms, ``a^2 + b^2 + c^2 - 2ac`` and
     ``(a^2 + b^2) c^2 + s^4 - 2acs^2``, written as sums of squares. The complex square
     root is taken the stable way (the larger of ``a``, ``b`` from a square root, the
-    other as ``nk`` over it), and ``a - c`` as ``((n-1)(n+1) - k^2 + b^2)/(a + c)``,
-    which keeps ``F`` accurate as ``n -> 1, k -> 0`` in float32, as in
-    :func:`fresnel_dielectric`.
+    other as ``nk`` over it); ``t`` is formed as ``(n-1)(n+1) - k^2 + c^2`` and, where
+    ``a`` is close to ``c``, ``a - c`` as ``((n-1)(n+1) - k^2 + b^2)/(a + c)``, which keeps ``F``
+    accurate as ``n -> 1, k -> 0`` in float32, as in :func:`fresnel_dielectric`.
 
     Limits: ``k = 0`` is :func:`fresnel_dielectric` with ``eta = n`` (total internal
     reflection, ``F = 1``, for ``n < 1``); ``c = 1`` gives
@@ -552,7 +554,8 @@ def fresnel_conductor(
     c, n, k = _asfloat(cos_theta, n, k)
     c = _clip01(c)
     s2 = _sin2(c)
-    t = n * n - k * k - s2
+    e2m1 = (n - 1.0) * (n + 1.0) - k * k  # Re(eta^2) - 1, exact as n -> 1
+    t = e2m1 + c * c  # = n^2 - k^2 - s^2
     nk = n * k
     abs_z = safe_sqrt(t * t + 4.0 * nk * nk)  # |(n + ik)^2 - s^2| = a^2 + b^2
     larger = safe_sqrt(0.5 * (abs_z + jnp.abs(t)))  # a where t >= 0, else b
@@ -561,7 +564,9 @@ def fresnel_conductor(
     b = jnp.where(t >= 0, smaller, larger)
     a_plus_c = a + c
     b2 = b * b
-    a_minus_c = safe_div((n - 1.0) * (n + 1.0) - k * k + b2, a_plus_c)  # = a - c
+    # a - c; where a ~ c, from a^2 - c^2 = t + b^2 - c^2 without cancellation
+    near = jnp.abs(a - c) < 0.5 * a_plus_c
+    a_minus_c = jnp.where(near, safe_div(e2m1 + b2, a_plus_c), a - c)
     rs = safe_div(a_minus_c * a_minus_c + b2, a_plus_c * a_plus_c + b2, 1.0)
     ac = a * c
     bc2 = b2 * c * c
