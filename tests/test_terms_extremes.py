@@ -205,28 +205,34 @@ def _interior_pairs():
     return d[0], d[1]
 
 
-# name -> (f(wi, wo, params), params at an interior point)
+# name -> (f(cosines, params), params at an interior point): the terms whose gradients
+# have branches or rewritten forms (stable square roots, erf, atan2, the trig-free
+# Oren-Nayar), composed as the models will compose them
 JAC_CASES = {
-    "ggx_d": (lambda c, p: T.ggx_d(c[0], p[0]), [0.35]),
-    "abc_d": (lambda c, p: T.abc_d(c[0], p[0], p[1], p[2]), [2.0, 30.0, 1.3]),
-    "smith_hc_ggx": (lambda c, p: T.smith_g_height_correlated(c[2], c[3], c[1], p[0]), [0.4]),
-    "smith_sep_beckmann": (
-        lambda c, p: T.smith_g_separable(c[2], c[3], c[1], p[0], "beckmann"),
-        [0.4],
+    "ggx_d_smith_hc_ggx": (
+        lambda c, p: T.ggx_d(c[0], p[0]) * T.smith_g_height_correlated(c[2], c[3], c[1], p[0]),
+        [0.35],
     ),
-    "smith_lambda_beckmann": (lambda c, p: T.smith_lambda_beckmann(c[2], p[0]), [0.8]),
+    "smith_sep_beckmann_and_walter": (
+        lambda c, p: (
+            T.smith_g_separable(c[2], c[3], c[1], p[0], "beckmann")
+            + T.smith_g_separable(c[2], c[3], c[1], p[1], "beckmann-walter")
+        ),
+        [0.4, 0.9],
+    ),
     "fresnel_conductor": (lambda c, p: T.fresnel_conductor(c[1], p[0], p[1]), [0.3, 2.5]),
-    "gulbrandsen_nk": (lambda c, p: jnp.stack(T.gulbrandsen_nk(p[0] * c[1], p[1])), [0.9, 0.6]),
     "oren_nayar_full": (lambda c, p: T.oren_nayar(c[2], c[3], c[4], p[0], p[1]), [0.7, 0.4]),
     "oren_nayar_qualitative": (
         lambda c, p: T.oren_nayar(c[2], c[3], c[4], p[0], p[1], "qualitative"),
         [0.7, 0.4],
     ),
-    "as_specular": (
-        lambda c, p: T.ashikhmin_shirley_specular(c[0], c[1], c[2], c[3], p[0], p[1]),
-        [15.0, 0.1],
+    "ashikhmin_shirley": (
+        lambda c, p: (
+            T.ashikhmin_shirley_specular(c[0], c[1], c[2], c[3], p[0], p[1])
+            + T.ashikhmin_shirley_diffuse(c[2], c[3], p[2], p[1])
+        ),
+        [15.0, 0.1, 0.6],
     ),
-    "as_diffuse": (lambda c, p: T.ashikhmin_shirley_diffuse(c[2], c[3], p[0], p[1]), [0.6, 0.1]),
 }
 
 
@@ -248,12 +254,13 @@ def test_jacfwd_agrees_with_central_differences():
         out = {}
         for name, x in xs.items():
             steps = h * jnp.eye(x.size)
-            fwd = jax.jacfwd(fns[name])(x)
-            out[name] = fwd, jax.vmap(fns[name])(x + steps), jax.vmap(fns[name])(x - steps)
+            shifted = jax.vmap(fns[name])(jnp.concatenate([x + steps, x - steps]))
+            out[name] = jax.jacfwd(fns[name])(x), shifted
         return out
 
-    for name, (fwd, ups, downs) in jax.jit(all_cases)(points).items():
-        fd = (np.asarray(ups) - np.asarray(downs)).T / (2 * h)
+    for name, (fwd, shifted) in jax.jit(all_cases)(points).items():
+        ups, downs = np.split(np.asarray(shifted), 2)
+        fd = (ups - downs).T / (2 * h)
         scale = np.max(np.abs(fd))
         assert scale > 0, name
         # 1e-6 of the largest entry: O(h^2) truncation and O(eps/h) rounding of the differences

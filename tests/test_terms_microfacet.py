@@ -183,12 +183,12 @@ def test_smith_g1_at_the_normal_and_grazing(g1):
 
 
 def test_smith_g1_gradients_at_the_normal_and_grazing():
+    c = np.array([0.0, 1e-12, 1.0])
     for g1 in (T.smith_g1_ggx, T.smith_g1_beckmann, T.smith_g1_beckmann_walter):
-        for c in (0.0, 1e-12, 1.0):
-            grads = jax.grad(g1, argnums=(0, 1))(c, 0.3)
-            assert np.all(np.isfinite(np.asarray(grads))), (g1.__name__, c)
-    # at grazing d G1 / dc = 2/alpha for GGX
-    assert_allclose(jax.grad(T.smith_g1_ggx)(0.0 + 1e-12, 0.4), 2 / 0.4, rtol=1e-6)
+        grads = jax.jit(jax.vmap(jax.grad(g1, argnums=(0, 1)), in_axes=(0, None)))(c, 0.4)
+        assert np.all(np.isfinite(np.asarray(grads))), g1.__name__
+        if g1 is T.smith_g1_ggx:
+            assert_allclose(grads[0][1], 2 / 0.4, rtol=1e-6)  # dG1/dc = 2/alpha at grazing
 
 
 # ---------------------------------------------------------------- Smith: the masking integral
