@@ -344,9 +344,10 @@ def smith_g1_beckmann_walter(
             1 & a \ge 1.6
         \end{cases}, \qquad a = \frac{1}{\alpha \tan\theta}.
 
-    Error bound: within 0.31 % of :func:`smith_g1_beckmann` (REFERENCE §7.3; tested).
-    Just below ``a = 1.6`` the fit exceeds 1 by up to 6e-5 and it jumps to 1 at the
-    cut, as in Mitsuba's ``smith_g1``; the gradient is not continuous there.
+    Error bound: within 0.313 % of :func:`smith_g1_beckmann`, largest at ``a = 1.34``
+    (REFERENCE §7.3 rounds it to 0.31 %; tested). Just below ``a = 1.6`` the fit
+    exceeds 1 by up to 6.1e-5 and it jumps to 1 at the cut, as in Mitsuba's
+    ``smith_g1``; neither the value nor the gradient is continuous there.
 
     Args:
         cos_theta: ``c = w.z`` of the masked direction.
