@@ -48,6 +48,10 @@ _MIN_AREA2 = 1e-10
 #: Faces per block in the two-level selection of candidate faces.
 _BLOCK = 32
 
+#: Ratio of the tile counts of successive levels of the visibility passes. Fewer levels
+#: compile faster and run a little longer (benchmarks/results/startup.md).
+_LEVEL_STEP = 8
+
 
 class Fragments(NamedTuple):
     """Per-pixel result of :func:`rasterize`, rows top to bottom.
@@ -213,14 +217,15 @@ def _visibility(xy, z, w, faces, size: int, tile: int, chunk: int, cull_backface
 
     # Tiles differ a lot in how many faces they meet (silhouettes, poles), so the
     # passes run in levels over ever fewer of the busiest tiles: level l keeps the
-    # n_tiles / 4**l busiest and runs until every tile outside the next level is done.
+    # n_tiles / _LEVEL_STEP**l busiest and runs until every tile outside the next level
+    # is done. Each level is one more loop body for XLA to compile.
     n_tiles = nt * nt
     count = cum[:, -1]
     order = jnp.argsort(-count)
     count_sorted = count[order]
     sizes = [n_tiles]
-    while sizes[-1] // 4 >= 4:
-        sizes.append(sizes[-1] // 4)
+    while sizes[-1] // _LEVEL_STEP >= 4:
+        sizes.append(sizes[-1] // _LEVEL_STEP)
     shape = (n_tiles, tile * tile)
     zbuf = jnp.full(shape, jnp.inf, dtype)
     fbuf = jnp.full(shape, -1, jnp.int32)

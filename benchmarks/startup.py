@@ -1,0 +1,515 @@
+"""Time to the first result: the CLI in fresh processes, cold and warm, before against after.
+
+Run: ``.venv/bin/python benchmarks/startup.py [--before REF] [--repeats N] [--quick]``;
+writes ``benchmarks/results/startup.md``.
+
+Commands, each in a fresh ``python`` process running ``brdffit.cli.main``:
+``--version``; ``render FIT.json --size 256`` (EXR only, and with ``--png``);
+``fit scan.csv`` as the demo fits it (Cook-Torrance, eta per channel, ks held at 1);
+``demo``. The inputs (``scan.csv``, ``fit.json``) are each variant's own demo output.
+
+- **Variants.** "before" is a temporary ``git worktree`` of ``--before`` (default: the
+  commit this work started from); "after" is this checkout's working tree. Both run
+  with the same interpreter and packages; ``PYTHONPATH`` picks the source tree.
+  Runs alternate between the variants so that a change of load hits both.
+- **Cold / warm.** Cold: an empty ``BRDFFIT_CACHE_DIR`` for every run. Warm: a cache
+  folder that one earlier run of every command has filled.
+- **Wall, CPU.** Wall from just before the process starts until ``wait4`` returns;
+  user + sys CPU from ``wait4``'s resource usage of that child. All runs are listed;
+  the table gives the minimum and the median.
+- **Breakdown** (one more run of each, instrumented, so slightly slower than the timed
+  runs): the process runs under ``python -X importtime`` and registers listeners on
+  JAX's monitoring events before calling the CLI. *interpreter*: the wall of
+  ``python -c pass`` (minimum of the repeats). *imports*: the sum of the top-level
+  cumulative times that ``-X importtime`` reports after the CLI starts, outside JAX's
+  tracing, lowering and compiling (``colour`` and ``matplotlib`` are imported on first
+  use, late in a run, and count here; what is imported inside those spans, such as
+  ``scipy`` when an export's lowering initialises LAPACK, counts in the span and is
+  given as *of which imports*). *tracing*: ``/jax/core/compile/jaxpr_trace_duration``; *lowering*:
+  ``.../jaxpr_to_mlir_module_duration``; *cache load*: the
+  ``backend_compile_duration`` of compilations that hit the persistent cache (key,
+  read, deserialise); *compile*: that of those that missed. *other*: the rest of the
+  in-process wall (execution, file IO, JAX's backend start, Python).
+- **Load.** The machine is shared: ``os.getloadavg()`` is recorded before every run.
+"""
+
+from __future__ import annotations
+
+import argparse
+import json
+import os
+import platform
+import re
+import shutil
+import statistics
+import subprocess
+import sys
+import tempfile
+import time
+
+HERE = os.path.dirname(os.path.abspath(__file__))
+ROOT = os.path.dirname(HERE)
+
+#: The commit this work started from: the "before" of the results.
+DEFAULT_BEFORE = "9dd33ad"
+
+#: JAX monitoring events, short names.
+_EVENTS = {
+    "/jax/core/compile/jaxpr_trace_duration": "trace",
+    "/jax/core/compile/jaxpr_to_mlir_module_duration": "lower",
+    "/jax/core/compile/backend_compile_duration": "backend",
+    "/jax/compilation_cache/cache_retrieval_time_sec": "retrieve",
+}
+
+#: The events that time a span (trace, lower, compile): imports inside one count there.
+_SPANS = tuple(list(_EVENTS)[:3])
+
+
+# ---- the instrumented child (python -X importtime startup.py --probe OUT -- ARGS) ----
+def _probe(out: str, argv: list[str]) -> int:
+    """Run the CLI with JAX's monitoring listeners; write the events to ``out`` (JSON)."""
+    print("startup-probe-begin", file=sys.stderr, flush=True)  # marks where imports count
+    t0 = time.perf_counter()
+    import jax.monitoring as mon
+
+    events: list = []
+    hits: list = []
+
+    def on_duration(event, duration, **kw):
+        if event in _EVENTS:
+            events.append((_EVENTS[event], kw.get("fun_name", ""), duration))
+            if event in _SPANS:
+                print("startup-probe-close", file=sys.stderr, flush=True)
+
+    def on_start(event, value, **kw):  # JAX records a span's start time as a scalar
+        if event in _SPANS:
+            print("startup-probe-open", file=sys.stderr, flush=True)
+
+    def on_event(event, **kw):
+        if event in ("/jax/compilation_cache/cache_hits", "/jax/compilation_cache/cache_misses"):
+            hits.append(event.rsplit("/", 1)[1])
+
+    mon.register_event_duration_secs_listener(on_duration)
+    mon.register_event_listener(on_event)
+    mon.register_scalar_listener(on_start)
+    from brdffit.cli import main
+
+    rc = main(argv)
+    total = time.perf_counter() - t0
+    with open(out, "w") as fh:
+        json.dump({"rc": rc, "total": total, "events": events, "hits": hits}, fh)
+    return rc
+
+
+_LEVELS = """
+import json, os, sys, time
+from brdffit.cli import XLA_FLAGS
+os.environ.setdefault("XLA_FLAGS", XLA_FLAGS)
+import brdffit as bf
+from brdffit.render import _raster
+step, size = int(sys.argv[1]), int(sys.argv[2])
+_raster._LEVEL_STEP = step
+mesh = bf.uv_sphere(32)
+xy, z, w = bf.default_scene().camera.project(mesh.vertices, size)
+t0 = time.process_time()
+compiled = _raster.rasterize.lower(xy, z, w, mesh.faces, size).compile()
+cpu = time.process_time() - t0
+runs = []
+for _ in range(20):
+    t0 = time.perf_counter()
+    compiled(xy, z, w, mesh.faces).face.block_until_ready()
+    runs.append(time.perf_counter() - t0)
+print(json.dumps({"compile": cpu, "run": min(runs)}))
+"""
+
+
+def _levels(repeats: int) -> dict:
+    """Rasterizer compile CPU time and run time for two level steps (this checkout)."""
+    env = _env(ROOT, "off")
+    out: dict = {}
+    for rep in range(repeats):
+        for size in (256, 512):
+            for step in (4, 8) if rep % 2 == 0 else (8, 4):
+                cmd = [sys.executable, "-c", _LEVELS, str(step), str(size)]
+                res = subprocess.run(cmd, env=env, capture_output=True, text=True)
+                if res.returncode == 0:
+                    out.setdefault((step, size), []).append(json.loads(res.stdout))
+    return out
+
+
+# ---- the parent ----------------------------------------------------------------------
+def _env(tree: str, cache: str) -> dict:
+    env = dict(os.environ)
+    env["PYTHONPATH"] = os.pathsep.join([os.path.join(tree, "src"), tree])
+    env["BRDFFIT_CACHE_DIR"] = cache
+    return env
+
+
+_MAIN = "import sys; from brdffit.cli import main; sys.exit(main(sys.argv[1:]))"
+
+
+def _timed(cmd: list[str], env: dict, log: str) -> dict:
+    """Run ``cmd``; wall, user + sys CPU of the child, exit status, load before."""
+    load = os.getloadavg()[0]
+    with open(log, "wb") as fh:
+        t0 = time.perf_counter()
+        proc = subprocess.Popen(cmd, env=env, stdout=fh, stderr=subprocess.STDOUT)
+        _, status, usage = os.wait4(proc.pid, 0)
+        wall = time.perf_counter() - t0
+    proc.returncode = os.waitstatus_to_exitcode(status)
+    return {
+        "wall": wall,
+        "cpu": usage.ru_utime + usage.ru_stime,
+        "rc": proc.returncode,
+        "load": load,
+    }
+
+
+def _commands(work: str) -> dict[str, list[str]]:
+    """Command name -> CLI arguments, with ``{W}`` standing for the variant's work folder."""
+    del work
+    return {
+        "--version": ["--version"],
+        "render 256²": ["render", "{W}/demo/fit.json", "--size", "256", "--out", "{W}/r.exr"],
+        "render 256² + PNG": [
+            "render",
+            "{W}/demo/fit.json",
+            "--size",
+            "256",
+            "--out",
+            "{W}/r.exr",
+            "--png",
+            "{W}/r.png",
+        ],
+        "fit (demo table)": [
+            "fit",
+            "{W}/demo/scan.csv",
+            "--model",
+            "cook-torrance",
+            "--eta-per-channel",
+            "--fixed",
+            "ks=1,1,1",
+            "--out",
+            "{W}/f.json",
+        ],
+        "demo": ["demo", "--out-dir", "{W}/demo"],
+    }
+
+
+def _args(template: list[str], work: str) -> list[str]:
+    return [a.replace("{W}", work) for a in template]
+
+
+def _breakdown(tree, work, cache, args, log) -> dict:
+    out = os.path.join(work, "probe.json")
+    if os.path.exists(out):
+        os.remove(out)
+    cmd = [sys.executable, "-X", "importtime", os.path.abspath(__file__), "--probe", out, "--"]
+    res = _timed(cmd + args, _env(tree, cache), log)
+    if res["rc"] != 0 or not os.path.exists(out):
+        with open(log, encoding="utf-8", errors="replace") as fh:
+            tail = [ln for ln in fh.read().splitlines() if not ln.startswith("import time")]
+        print("  probe failed:\n" + "\n".join(tail[-15:]), file=sys.stderr)
+    if not os.path.exists(out):
+        return {"rc": res["rc"]}
+    with open(out) as fh:
+        probe = json.load(fh)
+    with open(log, encoding="utf-8", errors="replace") as fh:
+        text = fh.read()
+    after = text.split("startup-probe-begin", 1)[-1]
+    imports, inside, by_pkg, depth = 0.0, 0.0, {}, 0
+    for line in after.splitlines():
+        if line.startswith("startup-probe-"):
+            depth += 1 if line.endswith("open") else -1
+            continue
+        m = re.match(r"import time:\s+(\d+) \|\s+(\d+) \|( *)(\S+)", line)
+        if not m:
+            continue
+        self_us, cum_us, indent, name = int(m[1]), int(m[2]), len(m[3]), m[4]
+        if indent == 1:  # a top-level import: its cumulative time counts once
+            if depth > 0:  # imported while tracing, lowering or compiling: counted there
+                inside += cum_us / 1e6
+            else:
+                imports += cum_us / 1e6
+        top = name.split(".")[0]
+        by_pkg[top] = by_pkg.get(top, 0.0) + self_us / 1e6
+    sums = {"trace": 0.0, "lower": 0.0, "hit": 0.0, "miss": 0.0, "retrieve": 0.0}
+    backends = [e for e in probe["events"] if e[0] == "backend"]
+    for kind, _, d in probe["events"]:
+        if kind in ("trace", "lower", "retrieve"):
+            sums[kind] += d
+    # backend_compile events and hit/miss events come in the same order, one each.
+    for (_, _, d), h in zip(backends, probe["hits"], strict=False):
+        sums["hit" if h == "cache_hits" else "miss"] += d
+    for _, _, d in backends[len(probe["hits"]) :]:  # compilations that skip the cache
+        sums["miss"] += d
+    counted = imports + sums["trace"] + sums["lower"] + sums["hit"] + sums["miss"]
+    return {
+        "rc": probe["rc"],
+        "wall": res["wall"],
+        "in_process": probe["total"],
+        "imports": imports,
+        "imports_inside": inside,
+        **sums,
+        "n_hit": probe["hits"].count("cache_hits"),
+        "n_miss": probe["hits"].count("cache_misses"),
+        "other": probe["total"] - counted,
+        "by_pkg": by_pkg,
+    }
+
+
+def _fmt(x, digits=2):
+    return "–" if x is None else f"{x:.{digits}f}"
+
+
+def _git(*args) -> str:
+    return subprocess.run(
+        ["git", "-C", ROOT, *args], capture_output=True, text=True, check=True
+    ).stdout.strip()
+
+
+def main() -> None:
+    ap = argparse.ArgumentParser(description=__doc__.split("\n")[0])
+    ap.add_argument("--before", default=DEFAULT_BEFORE, help="git ref of the 'before' code")
+    ap.add_argument("--repeats", type=int, default=5, help="warm runs per command (default 5)")
+    ap.add_argument("--cold-repeats", type=int, default=2, help="cold runs per command")
+    ap.add_argument("--quick", action="store_true", help="2 warm, 1 cold run per command")
+    ap.add_argument("--only", default=None, help="comma-separated command names to run")
+    ap.add_argument("--out", default=os.path.join(HERE, "results", "startup.md"))
+    opts = ap.parse_args()
+    if opts.quick:
+        opts.repeats, opts.cold_repeats = 2, 1
+
+    scratch = tempfile.mkdtemp(prefix="brdffit-startup-")
+    before_tree = os.path.join(scratch, "before")
+    try:
+        _git("worktree", "add", "--detach", before_tree, opts.before)
+        _measure(opts, scratch, before_tree)
+    finally:
+        subprocess.run(["git", "-C", ROOT, "worktree", "remove", "--force", before_tree])
+        shutil.rmtree(scratch, ignore_errors=True)
+
+
+def _measure(opts, scratch: str, before_tree: str) -> None:
+    """The timed and the instrumented runs; writes the results file."""
+    variants = {"before": before_tree, "after": ROOT}
+    works = {v: os.path.join(scratch, f"work-{v}") for v in variants}
+    for w in works.values():
+        os.makedirs(w)
+    warm_caches = {v: os.path.join(scratch, f"cache-warm-{v}") for v in variants}
+    commands = _commands(scratch)
+    if opts.only:
+        keep = {c.strip() for c in opts.only.split(",")}
+        commands = {k: v for k, v in commands.items() if k in keep or k == "demo"}
+    order = ["demo"] + [c for c in commands if c != "demo"]  # demo first: it makes the inputs
+    loads = [os.getloadavg()]
+    runs: dict = {}
+    n_cold = 0
+
+    def run(variant, name, state):
+        nonlocal n_cold
+        tree, work = variants[variant], works[variant]
+        if state == "cold":
+            n_cold += 1
+            cache = os.path.join(scratch, f"cache-cold-{n_cold}")
+        else:
+            cache = warm_caches[variant]
+        log = os.path.join(scratch, f"{variant}-{len(runs)}.log")
+        cmd = [sys.executable, "-c", _MAIN, *_args(commands[name], work)]
+        res = _timed(cmd, _env(tree, cache), log)
+        runs.setdefault((variant, name, state), []).append(res)
+        if state == "cold":
+            shutil.rmtree(cache, ignore_errors=True)
+        if res["rc"] != 0:
+            with open(log, encoding="utf-8", errors="replace") as fh:
+                tail = fh.read()[-600:]
+            print(f"  {variant} {name} {state}: exit {res['rc']}\n{tail}", file=sys.stderr)
+        print(
+            f"{variant:6s} {state:4s} {name:18s} wall {res['wall']:6.2f} s  "
+            f"cpu {res['cpu']:6.2f} s  load {res['load']:.2f}",
+            file=sys.stderr,
+        )
+
+    interp = []
+    for _ in range(max(3, opts.repeats)):
+        interp.append(_timed([sys.executable, "-c", "pass"], os.environ, os.devnull)["wall"])
+    for state, reps in (("cold", opts.cold_repeats), ("warm", opts.repeats)):
+        if state == "warm":  # fill each variant's warm cache with one run of everything
+            for name in order:
+                for variant in variants:
+                    tree, work = variants[variant], works[variant]
+                    cmd = [sys.executable, "-c", _MAIN, *_args(commands[name], work)]
+                    _timed(cmd, _env(tree, warm_caches[variant]), os.devnull)
+        for name in order:
+            for rep in range(reps):
+                pair = list(variants) if rep % 2 == 0 else list(variants)[::-1]
+                for variant in pair:
+                    run(variant, name, state)
+    loads.append(os.getloadavg())
+    breakdown = {}
+    for state in ("cold", "warm"):
+        for name in order:
+            for variant in variants:
+                cache = warm_caches[variant]
+                if state == "cold":
+                    cache = os.path.join(scratch, "cache-probe-cold")
+                    shutil.rmtree(cache, ignore_errors=True)
+                log = os.path.join(scratch, f"probe-{variant}-{state}.log")
+                args = _args(commands[name], works[variant])
+                breakdown[(variant, name, state)] = _breakdown(
+                    variants[variant], works[variant], cache, args, log
+                )
+    levels = _levels(2 if opts.quick else 3)
+    loads.append(os.getloadavg())
+    after_ref = _git("rev-parse", "--short", "HEAD")
+    dirty = bool(_git("status", "--porcelain", "--", "src", "data_synth"))
+    before_ref = _git("rev-parse", "--short", opts.before)
+
+    _write(opts, runs, breakdown, interp, loads, order, before_ref, after_ref, dirty, levels)
+
+
+def _versions() -> str:
+    from importlib.metadata import version
+
+    names = ("jax", "jaxlib", "numpy", "ml_dtypes", "equinox", "colour-science", "matplotlib")
+    return ", ".join(f"{n} {version(n)}" for n in names)
+
+
+def _write(opts, runs, breakdown, interp, loads, order, before_ref, after_ref, dirty, levels):
+    lines = [
+        "# Time to the first result: the CLI in fresh processes",
+        "",
+        f"Machine: `os.cpu_count()` = {os.cpu_count()}, {platform.machine()}, Python "
+        f"{platform.python_version()}; {_versions()}. The machine is shared with other "
+        "jobs: `os.getloadavg()` (1, 5, 15 min) was "
+        + " -> ".join("(" + ", ".join(f"{x:.2f}" for x in la) + ")" for la in loads)
+        + " at the start, after the timed runs and at the end; the 1-min load before each "
+        "run is listed with it.",
+        "",
+        f"before = `{before_ref}`, after = `{after_ref}`"
+        + (" plus uncommitted changes in src/" if dirty else "")
+        + f". {opts.repeats} warm and {opts.cold_repeats} cold runs per command and variant, "
+        f"alternating. Interpreter start (`python -c pass`): min {min(interp):.3f} s.",
+        "",
+        __doc__.split("\n", 2)[2].strip(),
+        "",
+        "## Wall and CPU time (seconds)",
+        "",
+        "| command | state | before wall min / med | after wall min / med | after / before "
+        "(min) | before cpu min | after cpu min | all after walls (load) |",
+        "|---|---|---|---|---|---|---|---|",
+    ]
+    for name in order:
+        for state in ("warm", "cold"):
+            b, a = runs.get(("before", name, state), []), runs.get(("after", name, state), [])
+            if not a and not b:
+                continue
+            ok_b = [r for r in b if r["rc"] == 0]
+            ok_a = [r for r in a if r["rc"] == 0]
+
+            def mm(rs, k):
+                if not rs:
+                    return "failed"
+                vals = [r[k] for r in rs]
+                return f"{min(vals):.2f} / {statistics.median(vals):.2f}"
+
+            ratio = (
+                f"{min(r['wall'] for r in ok_a) / min(r['wall'] for r in ok_b):.2f}"
+                if ok_a and ok_b
+                else "–"
+            )
+            cpu_b = _fmt(min(r["cpu"] for r in ok_b)) if ok_b else "failed"
+            cpu_a = _fmt(min(r["cpu"] for r in ok_a)) if ok_a else "failed"
+            every = ", ".join(
+                f"{r['wall']:.2f}"
+                + ("" if r["rc"] == 0 else " (exit {r['rc']})")
+                + f" ({r['load']:.1f})"
+                for r in a
+            )
+            lines.append(
+                f"| {name} | {state} | {mm(b, 'wall')} | {mm(a, 'wall')} | {ratio} | "
+                f"{cpu_b} | {cpu_a} | {every} |"
+            )
+    lines += [
+        "",
+        "All before walls (load): "
+        + "; ".join(
+            f"{name} {state}: "
+            + ", ".join(f"{r['wall']:.2f} ({r['load']:.1f})" for r in runs[("before", name, state)])
+            for name in order
+            for state in ("warm", "cold")
+            if ("before", name, state) in runs
+        )
+        + ".",
+        "",
+        "## Where the time goes (one instrumented run each, seconds)",
+        "",
+        "| command | state | variant | wall | imports | tracing | lowering | cache load (hits) "
+        "| compile (misses) | of which imports | other | hits / misses |",
+        "|---|---|---|---|---|---|---|---|---|---|---|---|",
+    ]
+    for name in order:
+        for state in ("warm", "cold"):
+            for variant in ("before", "after"):
+                r = breakdown.get((variant, name, state))
+                if r is None:
+                    continue
+                if "imports" not in r:
+                    lines.append(
+                        f"| {name} | {state} | {variant} | failed (exit {r['rc']}) |||||||"
+                    )
+                    continue
+                lines.append(
+                    f"| {name} | {state} | {variant} | {r['wall']:.2f} | {r['imports']:.2f} | "
+                    f"{r['trace']:.2f} | {r['lower']:.2f} | {r['hit']:.2f} | {r['miss']:.2f} | "
+                    f"{r['imports_inside']:.2f} | {r['other']:.2f} | {r['n_hit']} / {r['n_miss']} |"
+                )
+    lines += [
+        "",
+        "## Import cost by package (self time summed per top-level package, seconds)",
+        "",
+    ]
+    for name in [n for n in ("render 256² + PNG", "fit (demo table)") if n in order]:
+        cols = []
+        for variant in ("before", "after"):
+            r = breakdown.get((variant, name, "warm"), {})
+            cols.append(r.get("by_pkg", {}))
+        pkgs = sorted(set(cols[0]) | set(cols[1]), key=lambda p: -max(c.get(p, 0) for c in cols))
+        lines += [
+            f"`{name}`, warm:",
+            "",
+            "| package | before | after |",
+            "|---|---|---|",
+        ]
+        for p in pkgs[:14]:
+            lines.append(f"| {p} | {cols[0].get(p, 0):.3f} | {cols[1].get(p, 0):.3f} |")
+        lines.append("")
+    lines += [
+        "## Rasterizer levels: compile against run time",
+        "",
+        "`rasterize` of a 32-ring UV sphere (3968 faces) in a fresh process per run, this "
+        "checkout with `_raster._LEVEL_STEP` set before tracing: XLA compile CPU time "
+        "(`time.process_time`, all threads) and the run's wall (min of 20). Each level is "
+        "one more loop body to compile. The images are the same for every step (the "
+        "visibility test does not depend on the order of the passes).",
+        "",
+        "| size | step | levels | compile CPU s (runs) | run ms (runs) |",
+        "|---|---|---|---|---|",
+    ]
+    for (step, size), rs in sorted(levels.items(), key=lambda kv: (kv[0][1], kv[0][0])):
+        n, sizes = ((size + 15) // 16) ** 2, 1
+        while n // step >= 4:
+            n, sizes = n // step, sizes + 1
+        comp = ", ".join(f"{r['compile']:.2f}" for r in rs)
+        run = ", ".join(f"{r['run'] * 1e3:.1f}" for r in rs)
+        lines.append(f"| {size} | {step} | {sizes} | {comp} | {run} |")
+    with open(opts.out, "w") as fh:
+        fh.write("\n".join(lines) + "\n")
+    print(f"wrote {opts.out}", file=sys.stderr)
+
+
+if __name__ == "__main__":
+    if len(sys.argv) > 2 and sys.argv[1] == "--probe":
+        rest = sys.argv[3:]
+        sys.exit(_probe(sys.argv[2], rest[1:] if rest[:1] == ["--"] else rest))
+    main()
