@@ -9,7 +9,8 @@ Commands, each in a fresh ``python`` process running ``brdffit.cli.main``:
 ``demo``. The inputs (``scan.csv``, ``fit.json``) are each variant's own demo output.
 
 - **Variants.** "before" is a temporary ``git worktree`` of ``--before`` (default: the
-  commit this work started from); "after" is this checkout's working tree. Both run
+  commit this work started from), "after" one of ``--after`` (default ``HEAD``; ``.``
+  is this work tree, uncommitted changes included). Both run
   with the same interpreter and packages; ``PYTHONPATH`` picks the source tree.
   Runs alternate between the variants so that a change of load hits both.
 - **Cold / warm.** Cold: an empty ``BRDFFIT_CACHE_DIR`` for every run. Warm: a cache
@@ -123,9 +124,9 @@ print(json.dumps({"compile": cpu, "run": min(runs)}))
 """
 
 
-def _levels(repeats: int) -> dict:
-    """Rasterizer compile CPU time and run time for two level steps (this checkout)."""
-    env = _env(ROOT, "off")
+def _levels(tree: str, repeats: int) -> dict:
+    """Rasterizer compile CPU time and run time for two level steps (the "after" code)."""
+    env = _env(tree, "off")
     out: dict = {}
     for rep in range(repeats):
         for size in (256, 512):
@@ -271,6 +272,9 @@ def _git(*args) -> str:
 def main() -> None:
     ap = argparse.ArgumentParser(description=__doc__.split("\n")[0])
     ap.add_argument("--before", default=DEFAULT_BEFORE, help="git ref of the 'before' code")
+    ap.add_argument(
+        "--after", default="HEAD", help="git ref of the 'after' code, or '.' for this work tree"
+    )
     ap.add_argument("--repeats", type=int, default=5, help="warm runs per command (default 5)")
     ap.add_argument("--cold-repeats", type=int, default=2, help="cold runs per command")
     ap.add_argument("--quick", action="store_true", help="2 warm, 1 cold run per command")
@@ -281,18 +285,24 @@ def main() -> None:
         opts.repeats, opts.cold_repeats = 2, 1
 
     scratch = tempfile.mkdtemp(prefix="brdffit-startup-")
-    before_tree = os.path.join(scratch, "before")
+    trees = {"before": os.path.join(scratch, "before"), "after": os.path.join(scratch, "after")}
+    if opts.after == ".":
+        trees["after"] = ROOT
     try:
-        _git("worktree", "add", "--detach", before_tree, opts.before)
-        _measure(opts, scratch, before_tree)
+        for variant, tree in trees.items():
+            if tree != ROOT:
+                _git("worktree", "add", "--detach", tree, getattr(opts, variant))
+        _measure(opts, scratch, trees)
     finally:
-        subprocess.run(["git", "-C", ROOT, "worktree", "remove", "--force", before_tree])
+        for tree in trees.values():
+            if tree != ROOT and os.path.exists(tree):
+                subprocess.run(["git", "-C", ROOT, "worktree", "remove", "--force", tree])
         shutil.rmtree(scratch, ignore_errors=True)
 
 
-def _measure(opts, scratch: str, before_tree: str) -> None:
+def _measure(opts, scratch: str, trees: dict) -> None:
     """The timed and the instrumented runs; writes the results file."""
-    variants = {"before": before_tree, "after": ROOT}
+    variants = dict(trees)
     works = {v: os.path.join(scratch, f"work-{v}") for v in variants}
     for w in works.values():
         os.makedirs(w)
@@ -359,10 +369,10 @@ def _measure(opts, scratch: str, before_tree: str) -> None:
                 breakdown[(variant, name, state)] = _breakdown(
                     variants[variant], works[variant], cache, args, log
                 )
-    levels = _levels(2 if opts.quick else 3)
+    levels = _levels(variants["after"], 2 if opts.quick else 3)
     loads.append(os.getloadavg())
-    after_ref = _git("rev-parse", "--short", "HEAD")
-    dirty = bool(_git("status", "--porcelain", "--", "src", "data_synth"))
+    after_ref = _git("rev-parse", "--short", "HEAD" if opts.after == "." else opts.after)
+    dirty = opts.after == "." and bool(_git("status", "--porcelain", "--", "src", "data_synth"))
     before_ref = _git("rev-parse", "--short", opts.before)
 
     _write(opts, runs, breakdown, interp, loads, order, before_ref, after_ref, dirty, levels)
@@ -487,8 +497,8 @@ def _write(opts, runs, breakdown, interp, loads, order, before_ref, after_ref, d
     lines += [
         "## Rasterizer levels: compile against run time",
         "",
-        "`rasterize` of a 32-ring UV sphere (3968 faces) in a fresh process per run, this "
-        "checkout with `_raster._LEVEL_STEP` set before tracing: XLA compile CPU time "
+        "`rasterize` of a 32-ring UV sphere (3968 faces) in a fresh process per run, the "
+        "after code with `_raster._LEVEL_STEP` set before tracing: XLA compile CPU time "
         "(`time.process_time`, all threads) and the run's wall (min of 20). Each level is "
         "one more loop body to compile. The images are the same for every step (the "
         "visibility test does not depend on the order of the passes).",
