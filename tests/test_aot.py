@@ -59,6 +59,11 @@ def assert_same(out, ref):
         np.testing.assert_array_equal(leaf, want)
 
 
+def test_export_serialisation_is_installed():
+    """jax.export serialises through flatbuffers; without it every call falls back."""
+    import flatbuffers  # noqa: F401
+
+
 def test_same_results_as_plain_jit(cache):
     fn = make_fn()
     ref = fn(*args())

@@ -25,7 +25,9 @@ the shading normal ``n`` by :func:`brdffit._frame.world_to_local` (Duff et al.
 ``mesh=None`` means the default scene's unit sphere (a 32-ring UV sphere for the
 mesh modes). ``dtype`` is the float type of the computation (JAX's default float
 when ``None``: float32 unless x64 is enabled). Every mode is jitted once per
-shape and is differentiable with respect to the model's parameters.
+shape and is differentiable with respect to the model's parameters. Where a
+compilation cache folder is set (the CLI sets one), a mode's traced program is also
+kept on disk (:mod:`brdffit._aot`), so that a new process does not trace it again.
 """
 
 from __future__ import annotations
