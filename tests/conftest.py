@@ -10,6 +10,27 @@ os.environ.setdefault(
 )
 
 import jax  # noqa: E402
+from jaxtyping import install_import_hook  # noqa: E402
+
+#: The modules whose annotations are checked at every call in the tests: their functions and
+#: dataclasses check jaxtyping shapes, and every other annotation, with beartype; a wrongly
+#: shaped array raises jaxtyping.TypeCheckError. A module joins once its annotations are
+#: true for every input its tests give it: elsewhere ``kd: ArrayLike`` still takes lists,
+#: and ``size: int`` would pre-empt the ValueError that names the API for ``size=2.5``.
+TYPECHECKED = (
+    "brdffit._safe",
+    "brdffit._frame",
+    "brdffit._terms",
+    "brdffit._srgb",
+    "brdffit.render._camera",
+    "brdffit.render._image",
+    "brdffit.render._lights",
+    "brdffit.render._mesh",
+    "brdffit.render._render",
+    "brdffit.render._scene",
+    "brdffit.io._image",
+)
+install_import_hook(TYPECHECKED, "beartype.beartype")  # before brdffit is imported
 
 jax.config.update("jax_enable_x64", True)
 # computations inline, as the CLI runs them (brdffit.cli.configure_jax)

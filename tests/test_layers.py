@@ -47,10 +47,10 @@ SUBPACKAGES = {"fit": 2, "render": 2, "io": 3, "cli": 4}
 #: The package top, ``brdffit/__init__.py``.
 TOP_LAYER = 4
 
-#: The one known violation, expected until the lead's rewrite of fit/ removes it:
-#: fit/_fit.py imports ``__version__`` from the package top (issue 13, section 4; the fix
-#: is ``from .._version import __version__``). Delete this entry with the fix:
-#: ``test_known_violation_fit_version`` then passes unexpectedly and fails (strict xfail).
+#: The one known violation, expected until the rewrite of fit/ removes it: fit/_fit.py
+#: imports ``__version__`` from the package top (issue 13, section 4; the fix is
+#: ``from .._version import __version__``). Once it is fixed, the strict xfail
+#: ``test_known_violation_fit_version`` passes and so fails: delete it and this entry.
 KNOWN = {("src/brdffit/fit/_fit.py", "upward import of brdffit (layer 4) from layer 2")}
 
 

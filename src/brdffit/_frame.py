@@ -6,7 +6,9 @@ radians: theta from ``+z``, phi counter-clockwise from ``+x``. Rusinkiewicz's
 half/difference angles follow REFERENCE §4 (and the MERL reader, BRDFRead.cpp).
 
 Every function here computes with separate x, y, z components
-(structure-of-arrays), which XLA fuses into one elementwise loop.
+(structure-of-arrays), which XLA fuses into one elementwise loop. Shapes are
+jaxtyping annotations, checked in the tests: ``*#batch`` arguments broadcast
+against each other and the result has their broadcast shape ``*batch``.
 """
 
 from __future__ import annotations
@@ -14,6 +16,7 @@ from __future__ import annotations
 import jax.numpy as jnp
 from jax import Array
 from jax.typing import ArrayLike
+from jaxtyping import Float
 
 from ._safe import safe_normalize, safe_sqrt
 
@@ -25,25 +28,31 @@ def check_directions(name: str, w) -> None:
         raise ValueError(f"`{name}` must have shape (..., 3) (unit vectors), got shape {shape}.")
 
 
-def cos_theta(w: ArrayLike) -> Array:
+def cos_theta(w: Float[ArrayLike, "*batch 3"]) -> Float[Array, "*batch"]:
     """``cos theta = w.z`` in the local frame."""
     return jnp.asarray(w)[..., 2]
 
 
-def dot(a: ArrayLike, b: ArrayLike) -> Array:
+def dot(
+    a: Float[ArrayLike, "*#batch 3"], b: Float[ArrayLike, "*#batch 3"]
+) -> Float[Array, "*batch"]:
     """Dot product over the last axis, written out per component."""
     a, b = jnp.asarray(a), jnp.asarray(b)
     return a[..., 0] * b[..., 0] + a[..., 1] * b[..., 1] + a[..., 2] * b[..., 2]
 
 
-def spherical_to_dir(theta: ArrayLike, phi: ArrayLike) -> Array:
+def spherical_to_dir(
+    theta: Float[ArrayLike, "*#batch"], phi: Float[ArrayLike, "*#batch"]
+) -> Float[Array, "*batch 3"]:
     """Unit vector at polar angle ``theta`` and azimuth ``phi`` (radians), shape ``(..., 3)``."""
     theta, phi = jnp.asarray(theta), jnp.asarray(phi)
     st = jnp.sin(theta)
     return jnp.stack([st * jnp.cos(phi), st * jnp.sin(phi), jnp.cos(theta)], axis=-1)
 
 
-def dir_to_spherical(w: ArrayLike) -> tuple[Array, Array]:
+def dir_to_spherical(
+    w: Float[ArrayLike, "*batch 3"],
+) -> tuple[Float[Array, "*batch"], Float[Array, "*batch"]]:
     """``(theta, phi)`` in radians of unit vectors ``w``; phi in ``(-pi, pi]``, 0 at the pole."""
     w = jnp.asarray(w)
     theta = jnp.arccos(jnp.clip(w[..., 2], -1.0, 1.0))
@@ -63,12 +72,18 @@ def _rot_y(v: Array, angle: Array) -> Array:
     return jnp.stack([c * x + s * z, y, -s * x + c * z], axis=-1)
 
 
-def half_vector(wi: ArrayLike, wo: ArrayLike) -> Array:
+def half_vector(
+    wi: Float[ArrayLike, "*#batch 3"], wo: Float[ArrayLike, "*#batch 3"]
+) -> Float[Array, "*batch 3"]:
     """``h = normalize(wi + wo)``; the zero vector when ``wi = -wo``."""
     return safe_normalize(jnp.asarray(wi) + jnp.asarray(wo))
 
 
-def dirs_to_half_diff(wi: ArrayLike, wo: ArrayLike) -> tuple[Array, Array, Array, Array]:
+def dirs_to_half_diff(
+    wi: Float[ArrayLike, "*#batch 3"], wo: Float[ArrayLike, "*#batch 3"]
+) -> tuple[
+    Float[Array, "*batch"], Float[Array, "*batch"], Float[Array, "*batch"], Float[Array, "*batch"]
+]:
     """Rusinkiewicz angles ``(theta_h, phi_h, theta_d, phi_d)`` of direction pairs.
 
     ``h = normalize(wi + wo)``; ``d`` is ``wi`` rotated by ``-phi_h`` about z and
@@ -82,8 +97,11 @@ def dirs_to_half_diff(wi: ArrayLike, wo: ArrayLike) -> tuple[Array, Array, Array
 
 
 def half_diff_to_dirs(
-    theta_h: ArrayLike, phi_h: ArrayLike, theta_d: ArrayLike, phi_d: ArrayLike
-) -> tuple[Array, Array]:
+    theta_h: Float[ArrayLike, "*#batch"],
+    phi_h: Float[ArrayLike, "*#batch"],
+    theta_d: Float[ArrayLike, "*#batch"],
+    phi_d: Float[ArrayLike, "*#batch"],
+) -> tuple[Float[Array, "*batch 3"], Float[Array, "*batch 3"]]:
     """Inverse of :func:`dirs_to_half_diff`: ``(wi, wo)`` from Rusinkiewicz angles."""
     theta_h, phi_h = jnp.asarray(theta_h), jnp.asarray(phi_h)
     d = spherical_to_dir(theta_d, phi_d)
@@ -93,7 +111,9 @@ def half_diff_to_dirs(
     return wi, wo
 
 
-def tangent_frame(n: ArrayLike) -> tuple[Array, Array]:
+def tangent_frame(
+    n: Float[ArrayLike, "*batch 3"],
+) -> tuple[Float[Array, "*batch 3"], Float[Array, "*batch 3"]]:
     """An orthonormal tangent pair ``(t, b)`` with ``t x b = n`` for unit normals ``n``.
 
     Duff et al. 2017 ("Building an orthonormal basis, revisited"), branch-free and
@@ -110,7 +130,9 @@ def tangent_frame(n: ArrayLike) -> tuple[Array, Array]:
     return t, bt
 
 
-def world_to_local(v: ArrayLike, n: ArrayLike) -> Array:
+def world_to_local(
+    v: Float[ArrayLike, "*#batch 3"], n: Float[ArrayLike, "*#batch 3"]
+) -> Float[Array, "*batch 3"]:
     """Express world-space vectors ``v`` in the local frame of unit normals ``n`` (``n -> +z``).
 
     This is the single world-to-local conversion of the package; the renderer
@@ -121,7 +143,7 @@ def world_to_local(v: ArrayLike, n: ArrayLike) -> Array:
     return jnp.stack([dot(v, t), dot(v, b), dot(v, n)], axis=-1)
 
 
-def sin_from_cos(c: ArrayLike) -> Array:
+def sin_from_cos(c: Float[ArrayLike, "*batch"]) -> Float[Array, "*batch"]:
     """``sqrt(1 - c^2)`` with a finite gradient at ``|c| = 1``."""
     c = jnp.asarray(c)
     return safe_sqrt((1.0 - c) * (1.0 + c))

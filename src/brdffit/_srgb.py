@@ -9,11 +9,12 @@ encode through here.
 from __future__ import annotations
 
 import numpy as np
+from jaxtyping import Shaped, UInt8
 
 __all__ = ["as_rgb", "to_srgb8"]
 
 
-def as_rgb(image, api: str) -> np.ndarray:
+def as_rgb(image, api: str) -> Shaped[np.ndarray, "h w 3"]:
     """``image`` as a numpy ``(H, W, 3)`` array; ``(H, W)`` and ``(H, W, 1)`` become grey RGB.
 
     Raises:
@@ -31,7 +32,7 @@ def as_rgb(image, api: str) -> np.ndarray:
     return img
 
 
-def to_srgb8(image, exposure: float = 0.0) -> np.ndarray:
+def to_srgb8(image, exposure: float = 0.0) -> UInt8[np.ndarray, "h w 3"]:
     """Linear radiance -> 8-bit sRGB ``(H, W, 3)`` uint8.
 
     Scales by ``2**exposure`` (EV), clips to ``[0, 1]`` (NaN to 0) and applies the

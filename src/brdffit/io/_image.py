@@ -12,6 +12,7 @@ from __future__ import annotations
 import os
 
 import numpy as np
+from jaxtyping import Float32
 
 from .._atomic import atomic_path
 from .._srgb import as_rgb, to_srgb8
@@ -36,7 +37,7 @@ def write_exr(image, path) -> str:
     return os.fspath(path)
 
 
-def read_exr(path) -> np.ndarray:
+def read_exr(path) -> Float32[np.ndarray, "h w 3"]:
     """Read the R, G, B channels of an EXR file as float32 ``(H, W, 3)``.
 
     Raises:

@@ -26,6 +26,8 @@ import equinox as eqx
 import jax.numpy as jnp
 import numpy as np
 from jax import Array
+from jax.typing import ArrayLike
+from jaxtyping import Float
 
 from .._frame import dot
 from .._safe import safe_normalize
@@ -53,17 +55,17 @@ def _basis(eye, target, up, api: str):
 
 
 class _Camera(eqx.Module):
-    eye: Array
-    right: Array
-    up: Array
-    forward: Array
+    eye: Float[Array, "3"]
+    right: Float[Array, "3"]
+    up: Float[Array, "3"]
+    forward: Float[Array, "3"]
 
-    def to_view(self, p: Array) -> Array:
+    def to_view(self, p: Float[ArrayLike, "*batch 3"]) -> Float[Array, "*batch 3"]:
         """World points ``(..., 3)`` -> view coordinates ``(x_v, y_v, z_v)`` (``z_v`` = depth)."""
         d = jnp.asarray(p) - self.eye.astype(jnp.result_type(p))
         return jnp.stack([dot(d, self.right), dot(d, self.up), dot(d, self.forward)], axis=-1)
 
-    def _world(self, v: Array) -> Array:
+    def _world(self, v: Float[Array, "*batch 3"]) -> Float[Array, "*batch 3"]:
         """View-space direction -> world direction."""
         r, u, f = (a.astype(v.dtype) for a in (self.right, self.up, self.forward))
         return v[..., :1] * r + v[..., 1:2] * u + v[..., 2:3] * f
@@ -79,7 +81,7 @@ class OrthographicCamera(_Camera):
     ``wo = -forward`` at every pixel.
     """
 
-    half_width: Array
+    half_width: Float[Array, ""]
 
     def __init__(self, half_width=1.1, eye=(0.0, 0.0, 10.0), target=(0.0, 0.0, 0.0), up=(0, 1, 0)):
         if not (np.isfinite(half_width) and half_width > 0):
@@ -89,7 +91,9 @@ class OrthographicCamera(_Camera):
         # from numpy, not a Python float: no traced conversion outside jit
         self.half_width = jnp.asarray(np.asarray(float(half_width)))
 
-    def project(self, p: Array, size: int) -> tuple[Array, Array, Array]:
+    def project(
+        self, p: Float[ArrayLike, "*batch 3"], size: int
+    ) -> tuple[Float[Array, "*batch 2"], Float[Array, "*batch"], Float[Array, "*batch"]]:
         """Pixel coordinates ``(x_pix, y_pix)``, depth ``z_v`` and ``w = 1`` of world points."""
         v = self.to_view(p)
         h = self.half_width.astype(v.dtype)
@@ -97,7 +101,9 @@ class OrthographicCamera(_Camera):
         xy = jnp.stack([(v[..., 0] + h) * s, (h - v[..., 1]) * s], axis=-1)
         return xy, v[..., 2], jnp.ones_like(v[..., 2])
 
-    def rays(self, xy_pix: Array, size: int) -> tuple[Array, Array]:
+    def rays(
+        self, xy_pix: Float[Array, "*batch 2"], size: int
+    ) -> tuple[Float[Array, "*batch 3"], Float[Array, "*batch 3"]]:
         """Ray origins and unit directions (world) through pixel coordinates ``(..., 2)``."""
         h = self.half_width.astype(xy_pix.dtype)
         xv = xy_pix[..., 0] * (2.0 * h / size) - h
@@ -107,7 +113,7 @@ class OrthographicCamera(_Camera):
         d = jnp.broadcast_to(self.forward.astype(xy_pix.dtype), origin.shape)
         return origin, d
 
-    def view_dir(self, p: Array) -> Array:
+    def view_dir(self, p: Float[ArrayLike, "*batch 3"]) -> Float[Array, "*batch 3"]:
         """``wo``: unit world direction from points ``p`` toward the viewer, ``-forward``."""
         return jnp.broadcast_to(-self.forward.astype(jnp.result_type(p)), jnp.shape(p))
 
@@ -118,7 +124,7 @@ class PerspectiveCamera(_Camera):
     ``wo = normalize(eye - p)`` per point.
     """
 
-    tan_half_fov: Array
+    tan_half_fov: Float[Array, ""]
 
     def __init__(self, fov_deg=30.0, eye=(0.0, 0.0, 5.0), target=(0.0, 0.0, 0.0), up=(0, 1, 0)):
         if not (np.isfinite(fov_deg) and 0 < fov_deg < 180):
@@ -127,7 +133,9 @@ class PerspectiveCamera(_Camera):
         self.eye, self.right, self.up, self.forward = map(jnp.asarray, (eye, right, up_, fwd))
         self.tan_half_fov = jnp.asarray(np.tan(np.radians(float(fov_deg)) / 2))
 
-    def project(self, p: Array, size: int) -> tuple[Array, Array, Array]:
+    def project(
+        self, p: Float[ArrayLike, "*batch 3"], size: int
+    ) -> tuple[Float[Array, "*batch 2"], Float[Array, "*batch"], Float[Array, "*batch"]]:
         """Pixel coordinates, depth ``z_v`` and ``w = z_v`` (for perspective-correct weights)."""
         v = self.to_view(p)
         t = self.tan_half_fov.astype(v.dtype)
@@ -139,7 +147,9 @@ class PerspectiveCamera(_Camera):
         )
         return xy, z, z
 
-    def rays(self, xy_pix: Array, size: int) -> tuple[Array, Array]:
+    def rays(
+        self, xy_pix: Float[Array, "*batch 2"], size: int
+    ) -> tuple[Float[Array, "*batch 3"], Float[Array, "*batch 3"]]:
         """Ray origins (the eye) and unit directions (world) through pixel coordinates."""
         t = self.tan_half_fov.astype(xy_pix.dtype)
         xv = (xy_pix[..., 0] * (2.0 / size) - 1.0) * t
@@ -148,6 +158,6 @@ class PerspectiveCamera(_Camera):
         d = safe_normalize(self._world(v))
         return jnp.broadcast_to(self.eye.astype(xy_pix.dtype), d.shape), d
 
-    def view_dir(self, p: Array) -> Array:
+    def view_dir(self, p: Float[ArrayLike, "*batch 3"]) -> Float[Array, "*batch 3"]:
         """``wo = normalize(eye - p)``."""
         return safe_normalize(self.eye.astype(jnp.result_type(p)) - p)

@@ -11,6 +11,7 @@ import os
 import textwrap
 
 import numpy as np
+from jaxtyping import Float
 
 from .._atomic import atomic_path
 from .._srgb import as_rgb, to_srgb8
@@ -18,7 +19,7 @@ from .._srgb import as_rgb, to_srgb8
 __all__ = ["relative_error", "comparison_figure", "comparison_sheet"]
 
 
-def relative_error(measured, fitted) -> np.ndarray:
+def relative_error(measured, fitted) -> Float[np.ndarray, "h w"]:
     r"""Per-pixel relative error ``|fitted - measured| / |measured|`` (Euclidean over channels).
 
     NaN where both images are 0 (background); where only ``measured`` is dark the

@@ -20,6 +20,8 @@ import equinox as eqx
 import jax.numpy as jnp
 import numpy as np
 from jax import Array
+from jax.typing import ArrayLike
+from jaxtyping import Float
 
 from .._frame import dot
 from .._safe import safe_div, safe_normalize
@@ -46,8 +48,8 @@ def _vec3(api: str, name: str, value) -> np.ndarray:
 class DirectionalLight(eqx.Module):
     """A light at infinity in unit direction ``direction`` (toward the light), irradiance ``E``."""
 
-    direction: Array
-    irradiance: Array
+    direction: Float[Array, "3"]
+    irradiance: Float[Array, "*channels"]
 
     def __init__(self, direction=(1.0, 1.0, 2.0), irradiance=np.pi):
         d = _vec3("DirectionalLight", "direction", direction)
@@ -57,7 +59,9 @@ class DirectionalLight(eqx.Module):
         self.direction = jnp.asarray(d / norm)
         self.irradiance = _power("DirectionalLight", "irradiance", irradiance)
 
-    def incident(self, p: Array) -> tuple[Array, Array]:
+    def incident(
+        self, p: Float[ArrayLike, "*batch 3"]
+    ) -> tuple[Float[Array, "*batch 3"], Float[Array, "*batch c"]]:
         """``(wi (..., 3), E (..., C'))`` at points ``p``; ``C'`` is 1 or C."""
         dtype = jnp.result_type(p)
         wi = jnp.broadcast_to(self.direction.astype(dtype), jnp.shape(p))
@@ -71,14 +75,16 @@ class PointLight(eqx.Module):
     ``E = I / d^2`` at distance ``d``.
     """
 
-    position: Array
-    intensity: Array
+    position: Float[Array, "3"]
+    intensity: Float[Array, "*channels"]
 
     def __init__(self, position=(2.0, 2.0, 4.0), intensity=1.0):
         self.position = jnp.asarray(_vec3("PointLight", "position", position))
         self.intensity = _power("PointLight", "intensity", intensity)
 
-    def incident(self, p: Array) -> tuple[Array, Array]:
+    def incident(
+        self, p: Float[ArrayLike, "*batch 3"]
+    ) -> tuple[Float[Array, "*batch 3"], Float[Array, "*batch c"]]:
         """``(wi, E)`` with ``E = I / |q - p|^2`` (inverse-square falloff)."""
         dtype = jnp.result_type(p)
         d = self.position.astype(dtype) - p
@@ -90,13 +96,13 @@ class PointLight(eqx.Module):
 class AmbientLight(eqx.Module):
     """The lecture's ambient term ``I_a k_a`` (radiance added at every surface pixel)."""
 
-    ia: Array
-    ka: Array
+    ia: Float[Array, "*channels"]
+    ka: Float[Array, "*channels"]
 
     def __init__(self, ia=0.1, ka=1.0):
         self.ia = _power("AmbientLight", "ia", ia)
         self.ka = _power("AmbientLight", "ka", ka)
 
-    def radiance(self, dtype) -> Array:
+    def radiance(self, dtype) -> Float[Array, " c"]:  # " c": a shape, not a name (F821)
         """``I_a k_a`` as a channel vector ``(C',)``."""
         return jnp.atleast_1d((self.ia * self.ka).astype(dtype))

@@ -27,6 +27,7 @@ import equinox as eqx
 import jax.numpy as jnp
 import numpy as np
 from jax import Array
+from jaxtyping import Float, Int
 
 __all__ = [
     "Mesh",
@@ -51,10 +52,10 @@ class Mesh(eqx.Module):
             tessellates, or ``None`` (static).
     """
 
-    vertices: Array
-    faces: Array
-    normals: Array
-    face_normals: Array
+    vertices: Float[Array, "v 3"]
+    faces: Int[Array, "f 3"]
+    normals: Float[Array, "v 3"]
+    face_normals: Float[Array, "f 3"]
     sphere: tuple | None = eqx.field(static=True, default=None)
 
     @property
@@ -66,7 +67,7 @@ class Mesh(eqx.Module):
         return int(self.vertices.shape[0])
 
 
-def newell_normal(polygon) -> np.ndarray:
+def newell_normal(polygon) -> Float[np.ndarray, "*batch 3"]:
     """Unnormalised Newell normal of polygons ``(..., N, 3)`` (vertices in order).
 
     Its length is twice the area of the polygon's projection onto its best plane;
@@ -90,13 +91,13 @@ def _unit(v: np.ndarray) -> np.ndarray:
     return v / np.linalg.norm(v, axis=-1, keepdims=True)
 
 
-def face_normals(vertices, faces) -> np.ndarray:
+def face_normals(vertices, faces) -> Float[np.ndarray, "f 3"]:
     """Unit Newell normals of the triangles, ``(F, 3)``."""
     v, f = np.asarray(vertices, np.float64), np.asarray(faces)
     return _unit(newell_normal(v[f]))
 
 
-def vertex_normals(vertices, faces) -> np.ndarray:
+def vertex_normals(vertices, faces) -> Float[np.ndarray, "v 3"]:
     """Gouraud vertex normals: normalised sum of the unit normals of adjacent faces, ``(V, 3)``."""
     v, f = np.asarray(vertices, np.float64), np.asarray(faces)
     fn = face_normals(v, f)

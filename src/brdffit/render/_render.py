@@ -2,6 +2,9 @@
 
 from __future__ import annotations
 
+from jax import Array
+from jaxtyping import Float
+
 from ._mesh import Mesh, icosphere, uv_sphere
 from ._scene import Scene
 from ._shading import SHADERS
@@ -39,7 +42,7 @@ def render(
     size: int = 256,
     scene: Scene | None = None,
     dtype=None,
-):
+) -> Float[Array, "size size c"]:
     """Render ``model`` on a mesh in the default (or given) scene; radiance ``(size, size, C)``.
 
     Args:
