@@ -102,14 +102,13 @@ def _probe(out: str, argv: list[str]) -> int:
     return rc
 
 
-_LEVELS = """
+_RASTER = """
 import json, os, sys, time
 from brdffit.cli import XLA_FLAGS
 os.environ.setdefault("XLA_FLAGS", XLA_FLAGS)
 import brdffit as bf
 from brdffit.render import _raster
-step, size = int(sys.argv[1]), int(sys.argv[2])
-_raster._LEVEL_STEP = step
+size = int(sys.argv[1])
 mesh = bf.uv_sphere(32)
 xy, z, w = bf.default_scene().camera.project(mesh.vertices, size)
 t0 = time.process_time()
@@ -124,17 +123,17 @@ print(json.dumps({"compile": cpu, "run": min(runs)}))
 """
 
 
-def _levels(tree: str, repeats: int) -> dict:
-    """Rasterizer compile CPU time and run time for two level steps (the "after" code)."""
-    env = _env(tree, "off")
+def _raster(variants: dict, repeats: int) -> dict:
+    """Rasterizer compile CPU time and run time of each variant, fresh process per run."""
     out: dict = {}
     for rep in range(repeats):
         for size in (256, 512):
-            for step in (4, 8) if rep % 2 == 0 else (8, 4):
-                cmd = [sys.executable, "-c", _LEVELS, str(step), str(size)]
+            for variant in list(variants) if rep % 2 == 0 else list(variants)[::-1]:
+                cmd = [sys.executable, "-c", _RASTER, str(size)]
+                env = _env(variants[variant], "off")
                 res = subprocess.run(cmd, env=env, capture_output=True, text=True)
                 if res.returncode == 0:
-                    out.setdefault((step, size), []).append(json.loads(res.stdout))
+                    out.setdefault((variant, size), []).append(json.loads(res.stdout))
     return out
 
 
@@ -369,13 +368,13 @@ def _measure(opts, scratch: str, trees: dict) -> None:
                 breakdown[(variant, name, state)] = _breakdown(
                     variants[variant], works[variant], cache, args, log
                 )
-    levels = _levels(variants["after"], 2 if opts.quick else 3)
+    raster = _raster(variants, 2 if opts.quick else 3)
     loads.append(os.getloadavg())
     after_ref = _git("rev-parse", "--short", "HEAD" if opts.after == "." else opts.after)
     dirty = opts.after == "." and bool(_git("status", "--porcelain", "--", "src", "data_synth"))
     before_ref = _git("rev-parse", "--short", opts.before)
 
-    _write(opts, runs, breakdown, interp, loads, order, before_ref, after_ref, dirty, levels)
+    _write(opts, runs, breakdown, interp, loads, order, before_ref, after_ref, dirty, raster)
 
 
 def _versions() -> str:
@@ -385,7 +384,7 @@ def _versions() -> str:
     return ", ".join(f"{n} {version(n)}" for n in names)
 
 
-def _write(opts, runs, breakdown, interp, loads, order, before_ref, after_ref, dirty, levels):
+def _write(opts, runs, breakdown, interp, loads, order, before_ref, after_ref, dirty, raster):
     lines = [
         "# Time to the first result: the CLI in fresh processes",
         "",
@@ -495,24 +494,21 @@ def _write(opts, runs, breakdown, interp, loads, order, before_ref, after_ref, d
             lines.append(f"| {p} | {cols[0].get(p, 0):.3f} | {cols[1].get(p, 0):.3f} |")
         lines.append("")
     lines += [
-        "## Rasterizer levels: compile against run time",
+        "## The rasterizer alone: compile against run time",
         "",
-        "`rasterize` of a 32-ring UV sphere (3968 faces) in a fresh process per run, the "
-        "after code with `_raster._LEVEL_STEP` set before tracing: XLA compile CPU time "
-        "(`time.process_time`, all threads) and the run's wall (min of 20). Each level is "
-        "one more loop body to compile. The images are the same for every step (the "
-        "visibility test does not depend on the order of the passes).",
+        "`rasterize` of a 32-ring UV sphere (3968 faces), default camera, in a fresh "
+        "process per run (no persistent cache): XLA compile CPU time (`time.process_time`, "
+        "all threads) and the run's wall (min of 20). Before: passes in levels over ever "
+        "fewer tiles, one loop body per level (4 at 256², 5 at 512²); after: one loop, a "
+        "batch of the busiest unfinished tiles per step. Fragments are identical.",
         "",
-        "| size | step | levels | compile CPU s (runs) | run ms (runs) |",
-        "|---|---|---|---|---|",
+        "| size | variant | compile CPU s (runs) | run ms (runs) |",
+        "|---|---|---|---|",
     ]
-    for (step, size), rs in sorted(levels.items(), key=lambda kv: (kv[0][1], kv[0][0])):
-        n, sizes = ((size + 15) // 16) ** 2, 1
-        while n // step >= 4:
-            n, sizes = n // step, sizes + 1
+    for (variant, size), rs in sorted(raster.items(), key=lambda kv: (kv[0][1], kv[0][0])):
         comp = ", ".join(f"{r['compile']:.2f}" for r in rs)
         run = ", ".join(f"{r['run'] * 1e3:.1f}" for r in rs)
-        lines.append(f"| {size} | {step} | {sizes} | {comp} | {run} |")
+        lines.append(f"| {size} | {variant} | {comp} | {run} |")
     with open(opts.out, "w") as fh:
         fh.write("\n".join(lines) + "\n")
     print(f"wrote {opts.out}", file=sys.stderr)

@@ -21,10 +21,10 @@ which equal ``l_k`` for an orthographic camera; the depth tested is
 ``sum_k b_k z_k``.
 
 Visibility is found tile by tile (``tile x tile`` pixels): each tile keeps the
-faces whose pixel bounding box meets it, and a ``lax.while_loop`` visits them
-``chunk`` at a time, so memory is ``O(tiles x faces)`` booleans plus
-``O(pixels x chunk)`` per step, and the work per pixel is proportional to the
-number of faces near it rather than to all faces. Visibility (which face wins a
+faces whose pixel bounding box meets it, and one ``lax.while_loop`` visits them
+``chunk`` at a time, a batch of tiles per step, so memory is ``O(tiles x faces)``
+booleans plus ``O(batch x tile^2 x chunk)`` per step, and the work per pixel is
+proportional to the number of faces near it rather than to all faces. Visibility (which face wins a
 pixel) is piecewise constant and carries no gradient; the barycentrics of the
 winning face are recomputed afterwards and differentiate normally.
 """
@@ -48,9 +48,10 @@ _MIN_AREA2 = 1e-10
 #: Faces per block in the two-level selection of candidate faces.
 _BLOCK = 32
 
-#: Ratio of the tile counts of successive levels of the visibility passes. Fewer levels
-#: compile faster and run a little longer (benchmarks/results/startup.md).
-_LEVEL_STEP = 8
+#: Tiles per step of the visibility loop: 1/_BATCHES of the tiles, at least _MIN_BATCH
+#: (compile and run times against the former levels: benchmarks/results/startup.md).
+_BATCHES = 16
+_MIN_BATCH = 16
 
 
 class Fragments(NamedTuple):
@@ -215,35 +216,30 @@ def _visibility(xy, z, w, faces, size: int, tile: int, chunk: int, cull_backface
 
         return body
 
-    # Tiles differ a lot in how many faces they meet (silhouettes, poles), so the
-    # passes run in levels over ever fewer of the busiest tiles: level l keeps the
-    # n_tiles / _LEVEL_STEP**l busiest and runs until every tile outside the next level
-    # is done. Each level is one more loop body for XLA to compile.
+    # Tiles differ a lot in how many faces they meet (silhouettes, poles), so each pass
+    # p visits only the tiles that still have faces left, busiest first, a batch of
+    # tiles per loop step. One loop body for every size: each body is compiled code.
+    # A batch clamped at the end of the list repeats some tiles of the pass, which
+    # changes nothing (the depth test is strict).
     n_tiles = nt * nt
-    count = cum[:, -1]
-    order = jnp.argsort(-count)
-    count_sorted = count[order]
-    sizes = [n_tiles]
-    while sizes[-1] // _LEVEL_STEP >= 4:
-        sizes.append(sizes[-1] // _LEVEL_STEP)
+    order = jnp.argsort(-cum[:, -1]).astype(jnp.int32)
+    passes = (cum[order, -1] + chunk - 1) // chunk  # passes each tile needs, descending
+    batch = min(n_tiles, max(_MIN_BATCH, n_tiles // _BATCHES))
     shape = (n_tiles, tile * tile)
-    zbuf = jnp.full(shape, jnp.inf, dtype)
-    fbuf = jnp.full(shape, -1, jnp.int32)
-    p = jnp.int32(0)
-    for level, n_sel in enumerate(sizes):
-        limit = count_sorted[sizes[level + 1]] if level + 1 < len(sizes) else count_sorted[0]
-        n_pass = (limit + chunk - 1) // chunk
-        if level == 0:
-            p, zbuf, fbuf = lax.while_loop(
-                lambda s, n=n_pass: s[0] < n,
-                make_body(cum, tile_y, tile_x, px, py),
-                (p, zbuf, fbuf),
-            )
-            continue
-        sel = order[:n_sel]
+
+    def step(state):
+        p, start, zbuf, fbuf = state
+        sel = lax.dynamic_slice(order, (start,), (batch,))
         body = make_body(cum[sel], tile_y[sel], tile_x[sel], px[sel], py[sel])
-        p, zs, fs = lax.while_loop(lambda s, n=n_pass: s[0] < n, body, (p, zbuf[sel], fbuf[sel]))
+        _, zs, fs = body((p, zbuf[sel], fbuf[sel]))
         zbuf, fbuf = zbuf.at[sel].set(zs), fbuf.at[sel].set(fs)
+        nxt = start + batch
+        done = nxt >= jnp.sum(passes > p)  # the tiles needing pass p come first
+        return jnp.where(done, p + 1, p), jnp.where(done, 0, nxt), zbuf, fbuf
+
+    zero = jnp.int32(0)
+    state = (zero, zero, jnp.full(shape, jnp.inf, dtype), jnp.full(shape, -1, jnp.int32))
+    _, _, zbuf, fbuf = lax.while_loop(lambda s: s[0] < passes[0], step, state)
     img = fbuf.reshape(nt, nt, tile, tile).transpose(0, 2, 1, 3).reshape(nt * tile, nt * tile)
     return img[:size, :size]
 
