@@ -116,6 +116,28 @@ def test_another_dtype_misses(cache):
     assert_same(out, make_fn()(lobe, x.astype(np.float32), n))
 
 
+def test_cached_compile_serves_other_values_of_the_same_shapes(cache):
+    def fn(lobe, x, n):  # not jitted: cached_compile compiles it
+        return make_fn()(lobe, x, n)
+
+    program = _aot.cached_compile("test.lobe", (), fn, *args())
+    assert _aot.STATS == {"miss": 1}
+    lobe, x, n = args()
+    other = (Lobe(jnp.asarray(0.5), jnp.asarray([2.0, 0.1])), x + 1.0, n)
+    assert_same(program(*other), make_fn()(*other))
+    _aot.forget()
+    again = _aot.cached_compile("test.lobe", (), fn, *args())
+    assert _aot.STATS == {"miss": 1, "hit": 1}
+    assert_same(again(*other), make_fn()(*other))
+
+
+def test_cached_compile_off_compiles_plainly(cache, monkeypatch):
+    monkeypatch.setenv("BRDFFIT_CACHE_DIR", "off")
+    program = _aot.cached_compile("test.lobe", (), make_fn(), *args())
+    assert _aot.STATS == {"plain": 1}
+    assert_same(program(*args()), make_fn()(*args()))
+
+
 @pytest.mark.parametrize("damage", ["garbage", "truncated", "flipped", "empty"])
 def test_a_corrupt_file_is_exported_again(cache, damage):
     ref = make_fn()(*args())

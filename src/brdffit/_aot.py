@@ -1,7 +1,8 @@
 """Ahead-of-time exports on disk, so that a fresh process skips Python tracing and lowering.
 
 :func:`cached_call` runs a jitted function through a :mod:`jax.export` serialisation
-(StableHLO) kept on disk. The first process to call it with a given key traces and
+(StableHLO) kept on disk (:func:`cached_compile` returns it compiled, for callers that
+time the compilation). The first process to call it with a given key traces and
 lowers the function once, serialises the export and writes it atomically; every later
 process deserialises it and calls it, so the only work left is the XLA compilation,
 which JAX's persistent compilation cache then answers.
@@ -49,7 +50,7 @@ from typing import Any
 import jax
 import numpy as np
 
-__all__ = ["cached_call", "cache_dir", "fingerprint", "forget", "STATS"]
+__all__ = ["cached_call", "cached_compile", "cache_dir", "fingerprint", "forget", "STATS"]
 
 _log = logging.getLogger(__name__)
 
@@ -162,51 +163,94 @@ def cached_call(name: str, key: Any, fn: Callable, *args):
 
     Returns:
         What ``fn(*args)`` returns. The outputs must be arrays in tuples, lists or
-        dicts for the export to serialise; other outputs fall back to ``fn``.
+        dicts for the export to serialise; other outputs fall back to ``fn``. Outputs
+        of the export are not weakly typed.
 
     Under a JAX transformation (``grad``, ``vmap``, an outer ``jit``) the arguments are
     tracers, and ``fn`` is called directly. The exported function has no derivative
     rule of its own: differentiate ``fn``, not this call.
     """
     leaves, treedef = jax.tree_util.tree_flatten(args)
-    folder = cache_dir()
-    if folder is None or any(isinstance(x, jax.core.Tracer) for x in leaves):
+    if any(isinstance(x, jax.core.Tracer) for x in leaves):
         STATS["plain"] += 1
         return fn(*args)
+    call, dynamic, digest = _resolve(name, key, fn, leaves, treedef)
+    if call is not None:
+        try:
+            return call(*[x for x, d in zip(leaves, dynamic, strict=True) if d])
+        except Exception as err:
+            _log.info("aot %s: call failed (%s: %s); plain call", name, type(err).__name__, err)
+            _MEMO[digest] = None
+            STATS["fallback"] += 1
+    return fn(*args)
+
+
+def cached_compile(name: str, key: Any, fn: Callable, *args) -> Callable:
+    """``fn`` compiled for arguments like ``args``, through an export on disk.
+
+    ``name``, ``key`` and ``args`` are as in :func:`cached_call`; ``fn`` may be any
+    jittable function of ``args``. Returns ``program`` with ``program(*a) == fn(*a)``
+    for every ``a`` of the same pytree structure, shapes, dtypes and static leaves as
+    ``args`` (it does not check them). The compilation happens here (against JAX's
+    persistent cache when that is on), so that a caller can time it; when the disk
+    path is off or fails, ``program`` is ``fn`` jitted and compiled the plain way.
+    """
+    leaves, treedef = jax.tree_util.tree_flatten(args)
     dynamic = [_is_array(x) for x in leaves]
+    inputs = [x for x, d in zip(leaves, dynamic, strict=True) if d]
+    call, _, _ = _resolve(name, key, fn, leaves, treedef)
+    if call is not None:
+        try:
+            compiled = call.lower(*inputs).compile()
+        except Exception as err:
+            _log.info("aot %s: compile failed (%s: %s); plain", name, type(err).__name__, err)
+            STATS["fallback"] += 1
+            compiled = None
+    else:
+        compiled = None
+    if compiled is None:
+        compiled = jax.jit(_flat(fn, treedef, leaves, dynamic)).lower(*inputs).compile()
+
+    def program(*a):
+        flat = jax.tree_util.tree_leaves(a)
+        return compiled(*[x for x, d in zip(flat, dynamic, strict=True) if d])
+
+    return program
+
+
+def _resolve(name, key, fn, leaves, treedef):
+    """``(call, dynamic, digest)``: the jitted export for these arguments, or None."""
+    dynamic = [_is_array(x) for x in leaves]
+    folder = cache_dir()
+    if folder is None:
+        STATS["plain"] += 1
+        return None, dynamic, None
     try:
         text = _key_text(name, key, fn, treedef, leaves, dynamic)
     except _Unkeyable as err:
         _log.info("aot %s: not keyable (%s); plain call", name, err)
         STATS["fallback"] += 1
-        return fn(*args)
+        return None, dynamic, None
     digest = hashlib.sha256(text.encode()).hexdigest()
-    inputs = [x for x, d in zip(leaves, dynamic, strict=True) if d]
     if digest in _MEMO:
-        call = _MEMO[digest]
-        STATS["memo"] += 1
-    else:
-        safe = re.sub(r"[^A-Za-z0-9._-]", "_", name)
-        path = os.path.join(folder, f"{safe}-{digest[:32]}.jaxexport")
-        try:
-            call = _load(path, text, inputs, safe)
-            if call is None:
-                call = _export(path, text, fn, treedef, leaves, dynamic, safe)
-                STATS["miss"] += 1
-            else:
-                STATS["hit"] += 1
-        except Exception as err:  # any failure of the disk path: the plain call
-            _log.info("aot %s: %s: %s; plain call", name, type(err).__name__, err)
-            call = None
-        _MEMO[digest] = call
-    if call is not None:
-        try:
-            return call(*inputs)
-        except Exception as err:
-            _log.info("aot %s: call failed (%s: %s); plain call", name, type(err).__name__, err)
-            _MEMO[digest] = None
-    STATS["fallback"] += 1
-    return fn(*args)
+        STATS["memo" if _MEMO[digest] is not None else "fallback"] += 1
+        return _MEMO[digest], dynamic, digest
+    inputs = [x for x, d in zip(leaves, dynamic, strict=True) if d]
+    safe = re.sub(r"[^A-Za-z0-9._-]", "_", name)
+    path = os.path.join(folder, f"{safe}-{digest[:32]}.jaxexport")
+    try:
+        call = _load(path, text, inputs, safe)
+        if call is None:
+            call = _export(path, text, fn, treedef, leaves, dynamic, safe)
+            STATS["miss"] += 1
+        else:
+            STATS["hit"] += 1
+    except Exception as err:  # any failure of the disk path: the plain call
+        _log.info("aot %s: %s: %s; plain call", name, type(err).__name__, err)
+        STATS["fallback"] += 1
+        call = None
+    _MEMO[digest] = call
+    return call, dynamic, digest
 
 
 def _is_array(x) -> bool:
@@ -290,8 +334,8 @@ def _load(path: str, text: str, inputs: list, safe: str) -> Callable | None:
     return _jitted(exported, safe)
 
 
-def _export(path, text, fn, treedef, leaves, dynamic, safe) -> Callable:
-    """Trace and lower ``fn`` at these arguments, write the export, return it jitted."""
+def _flat(fn, treedef, leaves, dynamic) -> Callable:
+    """``fn`` as a function of the array leaves only, the static ones closed over."""
     static = [None if d else x for x, d in zip(leaves, dynamic, strict=True)]
 
     def flat(*inputs):
@@ -299,6 +343,14 @@ def _export(path, text, fn, treedef, leaves, dynamic, safe) -> Callable:
         full = [next(it) if d else s for s, d in zip(static, dynamic, strict=True)]
         return fn(*jax.tree_util.tree_unflatten(treedef, full))
 
+    target = getattr(fn, "__wrapped__", fn)
+    flat.__name__ = flat.__qualname__ = getattr(target, "__name__", "fn")
+    return flat
+
+
+def _export(path, text, fn, treedef, leaves, dynamic, safe) -> Callable:
+    """Trace and lower ``fn`` at these arguments, write the export, return it jitted."""
+    flat = _flat(fn, treedef, leaves, dynamic)
     flat.__name__ = flat.__qualname__ = safe.replace(".", "_").replace("-", "_")
     inputs = [x for x, d in zip(leaves, dynamic, strict=True) if d]
     jitted, checks = jax.jit(flat), []
