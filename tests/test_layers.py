@@ -47,7 +47,6 @@ SUBPACKAGES = {"fit": 2, "render": 2, "io": 3, "cli": 4}
 #: The package top, ``brdffit/__init__.py``.
 TOP_LAYER = 4
 
-#: The one known violation, expected until the lead's rewrite of fit/ removes it:
 def _modules() -> dict[str, Path]:
     """Dotted module name -> file, for every module under src/brdffit and data_synth."""
     found = {}
