@@ -465,3 +465,25 @@ def test_options_are_static_fields():
     leaves = jax.tree_util.tree_leaves(model)
     assert len(leaves) == 4  # kd, ks, m, eta: the strings are not pytree leaves
     assert all(isinstance(x, jax.Array) for x in leaves)
+
+
+# ---------------------------------------------------------------- shape annotations
+
+
+def test_call_annotations_hold_and_reject_wrong_shapes():
+    # the model call's jaxtyping annotation, checked by beartype: broadcastable batches of
+    # 3-vectors in, the same batch of C channels out. (brdffit._models is not under the
+    # suite-wide import hook: its bad-input tests expect the ValueError that names the
+    # API, which the hook would pre-empt.)
+    import beartype
+    import jaxtyping
+
+    call = jaxtyping.jaxtyped(typechecker=beartype.beartype)(bf.AbstractBRDF.__call__)
+    model = bf.CookTorrance(RGB_KD, RGB_KS, 0.3, RGB_ETA)
+    wi = np.stack([sph(10, 0), sph(40, 0)])
+    assert np.asarray(call(model, wi, sph(30, 180))).shape == (2, 3)
+    assert np.asarray(call(model, wi[None], wi[:, None])).shape == (2, 2, 3)
+    with pytest.raises(jaxtyping.TypeCheckError):
+        call(model, np.zeros((4, 2)), np.zeros((4, 2)))
+    with pytest.raises(jaxtyping.TypeCheckError):
+        call(model, np.zeros((4, 3)), np.zeros((5, 3)))  # batches that do not broadcast

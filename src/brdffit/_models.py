@@ -140,8 +140,8 @@ class AbstractBRDF(eqx.Module):
             _check_value(type(self).__name__, p, self.get(p.name))
 
     def __call__(
-        self, wi: Float[ArrayLike, "*batch 3"], wo: Float[ArrayLike, "*batch 3"]
-    ) -> Float[Array, "*batch C"]:
+        self, wi: Float[ArrayLike, "*#batch 3"], wo: Float[ArrayLike, "*#batch 3"]
+    ) -> Float[Array, "*#batch C"]:
         """``f(wi, wo)`` in sr^-1, shape ``(..., C)``, without the cosine factor."""
         wi, wo = directions(wi, wo)
         model = _cast(self, wi.dtype)
@@ -165,7 +165,7 @@ class AbstractBRDF(eqx.Module):
         """Every parameter of this model by name (a sum of lobes prefixes its lobes')."""
         return {p.name: p for p in self.declared()}
 
-    def get(self, name: str) -> Array:
+    def get(self, name: str):
         """The value of parameter ``name`` (the leaf itself, for ``eqx.tree_at``)."""
         if name not in self.parameters():
             raise KeyError(f"{type(self).__name__} has no parameter {name!r}")
