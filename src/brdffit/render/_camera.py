@@ -54,6 +54,14 @@ def _basis(eye, target, up, api: str):
     return eye, right, true_up, fwd
 
 
+def _over(v: Array, like: Array) -> Array:
+    """The 3-vector ``v`` in ``like``'s dtype, shaped ``(1, ..., 1, 3)`` to broadcast over it.
+
+    Explicit, so that the renderer runs under ``jax_numpy_rank_promotion="raise"``.
+    """
+    return jnp.reshape(v.astype(like.dtype), (1,) * (like.ndim - 1) + (3,))
+
+
 class _Camera(eqx.Module):
     eye: Float[Array, "3"]
     right: Float[Array, "3"]
@@ -62,12 +70,14 @@ class _Camera(eqx.Module):
 
     def to_view(self, p: Float[ArrayLike, "*batch 3"]) -> Float[Array, "*batch 3"]:
         """World points ``(..., 3)`` -> view coordinates ``(x_v, y_v, z_v)`` (``z_v`` = depth)."""
-        d = jnp.asarray(p) - self.eye.astype(jnp.result_type(p))
-        return jnp.stack([dot(d, self.right), dot(d, self.up), dot(d, self.forward)], axis=-1)
+        p = jnp.asarray(p)
+        d = p - _over(self.eye, p)
+        r, u, f = (a.astype(p.dtype) for a in (self.right, self.up, self.forward))
+        return jnp.stack([dot(d, r), dot(d, u), dot(d, f)], axis=-1)
 
     def _world(self, v: Float[Array, "*batch 3"]) -> Float[Array, "*batch 3"]:
         """View-space direction -> world direction."""
-        r, u, f = (a.astype(v.dtype) for a in (self.right, self.up, self.forward))
+        r, u, f = (_over(a, v) for a in (self.right, self.up, self.forward))
         return v[..., :1] * r + v[..., 1:2] * u + v[..., 2:3] * f
 
 
@@ -109,7 +119,8 @@ class OrthographicCamera(_Camera):
         xv = xy_pix[..., 0] * (2.0 * h / size) - h
         yv = h - xy_pix[..., 1] * (2.0 * h / size)
         v = jnp.stack([xv, yv, jnp.zeros_like(xv)], axis=-1)
-        origin = self.eye.astype(xy_pix.dtype) + self._world(v)
+        world = self._world(v)
+        origin = _over(self.eye, world) + world
         d = jnp.broadcast_to(self.forward.astype(xy_pix.dtype), origin.shape)
         return origin, d
 
@@ -160,4 +171,5 @@ class PerspectiveCamera(_Camera):
 
     def view_dir(self, p: Float[ArrayLike, "*batch 3"]) -> Float[Array, "*batch 3"]:
         """``wo = normalize(eye - p)``."""
-        return safe_normalize(self.eye.astype(jnp.result_type(p)) - p)
+        p = jnp.asarray(p)
+        return safe_normalize(_over(self.eye, p) - p)

@@ -86,11 +86,12 @@ class PointLight(eqx.Module):
         self, p: Float[ArrayLike, "*batch 3"]
     ) -> tuple[Float[Array, "*batch 3"], Float[Array, "*batch c"]]:
         """``(wi, E)`` with ``E = I / |q - p|^2`` (inverse-square falloff)."""
-        dtype = jnp.result_type(p)
-        d = self.position.astype(dtype) - p
-        dist2 = dot(d, d)
-        e = jnp.atleast_1d(self.intensity.astype(dtype))
-        return safe_normalize(d), e * safe_div(1.0, dist2)[..., None]
+        p = jnp.asarray(p)
+        lead = (1,) * (p.ndim - 1)  # explicit broadcasting over the points' batch axes
+        d = jnp.reshape(self.position.astype(p.dtype), lead + (3,)) - p
+        e = jnp.atleast_1d(self.intensity.astype(p.dtype))
+        falloff = safe_div(1.0, dot(d, d))  # 1 / |q - p|^2
+        return safe_normalize(d), jnp.reshape(e, lead + e.shape) * falloff[..., None]
 
 
 class AmbientLight(eqx.Module):
