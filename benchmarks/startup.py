@@ -95,7 +95,10 @@ def _probe(out: str, argv: list[str]) -> int:
     mon.register_scalar_listener(on_start)
     from brdffit.cli import main
 
-    rc = main(argv)
+    try:
+        rc = main(argv)
+    except SystemExit as done:  # --version exits through argparse
+        rc = done.code or 0
     total = time.perf_counter() - t0
     with open(out, "w") as fh:
         json.dump({"rc": rc, "total": total, "events": events, "hits": hits}, fh)
