@@ -1,4 +1,4 @@
-"""Acceptance run of the fitter (issue 4): recovery, noise coverage, cayman, batching.
+"""Acceptance run of the fitter: recovery, noise coverage, cayman, batching.
 
 Run: ``.venv/bin/python benchmarks/fit_acceptance.py [--limit K] [--n 20000]``.
 Writes ``benchmarks/results/fit_acceptance.md`` (and ``fit_acceptance.json``).
@@ -7,9 +7,10 @@ Writes ``benchmarks/results/fit_acceptance.md`` (and ``fit_acceptance.json``).
   published, for both synthesis and fit) measured noise-free by
   ``data_synth.synthesize`` on ``data_synth.half_vector_dense(n, seed=0)``, fitted
   one at a time in float64 with the defaults (cosine-weighted, Levenberg-Marquardt,
-  multistart 8, theta <= 80°). Pass: every parameter within 1e-3 relative error.
-- Batching: ``fit_many`` on the same 86 tables, with its defaults and with
-  ``chunk_size=2`` (the vmapped path); largest relative parameter difference to the
+  theta <= 80°). Pass: every parameter within 1e-3 relative error.
+- Batching: ``fit_many`` on the same 86 tables, with its defaults (on a CPU the loop
+  path) and with ``batched=True`` (the vmapped path, in chunks of ``--chunk``, default
+  4); largest relative parameter difference to the
   one-at-a-time fits, and the wall-time ratios (after compilation: each path is
   warmed up on the same shapes first).
 - Noise: 2 % multiplicative Gaussian noise (``noise=0.02``, seed = material index),
@@ -62,9 +63,7 @@ def main() -> int:
     ap = argparse.ArgumentParser()
     ap.add_argument("--limit", type=int, default=None, help="only the first K materials")
     ap.add_argument("--n", type=int, default=20000, help="samples per material")
-    ap.add_argument(
-        "--chunk", type=int, default=None, help="fit_many chunk size (default: its own choice)"
-    )
+    ap.add_argument("--chunk", type=int, default=4, help="tables per vmapped program")
     ap.add_argument("--out", default=os.path.join(HERE, "results", "fit_acceptance.md"))
     args = ap.parse_args()
 
@@ -77,7 +76,7 @@ def main() -> int:
         for i, k in enumerate(names)
     ]
     opts = {"fresnel": "schlick"}
-    lines = ["# Fit acceptance (issue 4)", ""]
+    lines = ["# Fit acceptance", ""]
 
     def flush():
         tmp = args.out + ".tmp"
@@ -128,7 +127,7 @@ def main() -> int:
         f"{np.median(worst_all):.1e}, max {np.max(worst_all):.1e}.",
         f"- converged: {sum(r.converged for r in singles)}/{len(names)}.",
         f"- time: {t_single:.1f} s for {len(names)} fits one at a time after compilation "
-        f"({t_single / len(names):.2f} s per fit, multistart 8); first fit incl. compilation "
+        f"({t_single / len(names):.2f} s per fit, default multistart); first fit incl. compilation "
         f"{compile_single:.1f} s.",
     ]
     for k, worst, which, r, m in fails:
@@ -142,9 +141,9 @@ def main() -> int:
     flush()
     # ---- batching ---------------------------------------------------------------------
     warm = clean[:4]
-    batched_chunk = args.chunk or 2  # the vmapped path, which a CPU uses only when asked
+    batched_chunk = args.chunk  # the vmapped path, which a CPU uses only when asked
     brdffit.fit_many(warm, model_options=opts)  # warm-up (on a CPU: fit's own program)
-    brdffit.fit_many(warm, model_options=opts, chunk_size=batched_chunk)
+    brdffit.fit_many(warm, model_options=opts, batched=True, chunk_size=batched_chunk)
     # the paths in turn, twice: on a shared machine the speed drifts by 10-20 % over a
     # minute, so each path's best of its runs (the loop's first run above included)
     t_manys, t_batched, t_loops = [], [], [t_loop]
@@ -154,7 +153,7 @@ def main() -> int:
         t_manys.append(time.perf_counter() - t)
         t = time.perf_counter()
         batched = brdffit.fit_many(
-            clean, model_options=opts, chunk_size=batched_chunk, progress=True
+            clean, model_options=opts, batched=True, chunk_size=batched_chunk, progress=True
         )
         t_batched.append(time.perf_counter() - t)
         t = time.perf_counter()
@@ -175,7 +174,7 @@ def main() -> int:
         "",
         f"- backend {jax.default_backend()}: `fit_many` with its defaults (on a CPU each table "
         "by `fit`'s own program, one per worker thread, one worker per core) and with "
-        f"`chunk_size={batched_chunk}` (tables vmapped together, padded, "
+        f"`batched=True, chunk_size={batched_chunk}` (tables vmapped together, padded, "
         f"{os.cpu_count()} worker threads) against one-at-a-time `fit`: largest relative "
         f"parameter difference **{largest_difference(many):.1e}** (defaults) and "
         f"**{largest_difference(batched):.1e}** (vmapped).",
@@ -191,7 +190,7 @@ def main() -> int:
     flush()
     # ---- noise coverage -------------------------------------------------------------------
     t = time.perf_counter()
-    fitted = brdffit.fit_many(noisy, model_options=opts, chunk_size=args.chunk, progress=True)
+    fitted = brdffit.fit_many(noisy, model_options=opts, progress=True)
     t_noisy = time.perf_counter() - t
     inside = {"sandwich": [], "classic": []}
     per_param = {p: [] for p in NAMES}
@@ -224,7 +223,7 @@ def main() -> int:
         cay = brdffit.load(CAYMAN)
         lines += [
             f"{len(cay)} samples, linear sRGB; fitted over theta_i, theta_o <= 80°, "
-            "cosine-weighted metric, Levenberg-Marquardt, multistart 8, float64.",
+            "default metric, Levenberg-Marquardt, default multistart, float64.",
             "",
             "| model | RMSE r, g, b (sr^-1) | mean RMSE | converged | iterations | s |",
             "|---|---|---|---|---|---|",
@@ -234,7 +233,7 @@ def main() -> int:
             ("phong", "phong", {}),
             ("blinn-phong", "blinn-phong", {}),
             ("cook-torrance", "cook-torrance", {}),
-            ("cook-torrance (coupled)", "cook-torrance", {"coupled": True}),
+            ("coupled-cook-torrance", "coupled-cook-torrance", {}),
         ):
             r = brdffit.fit(cay, model, **kw)
             rm = ", ".join(f"{x:.4g}" for x in r.rmse)

@@ -25,6 +25,7 @@ from __future__ import annotations
 
 import abc
 import dataclasses
+import functools
 import math
 from typing import ClassVar, NamedTuple
 
@@ -136,8 +137,10 @@ class AbstractBRDF(eqx.Module):
     channels_independent: ClassVar[bool] = False
 
     def __check_init__(self):
-        for p in self.parameters().values():
-            _check_value(type(self).__name__, p, self.get(p.name))
+        # module functions, not methods: each method looked up on an equinox Module
+        # builds a bound-method Module, which made host-side fits several times slower
+        for p in _by_name(type(self)).values():
+            _check_value(type(self).__name__, p, getattr(self, p.name))
 
     def __call__(
         self, wi: Float[ArrayLike, "*#batch 3"], wo: Float[ArrayLike, "*#batch 3"]
@@ -163,13 +166,21 @@ class AbstractBRDF(eqx.Module):
 
     def parameters(self) -> dict[str, Param]:
         """Every parameter of this model by name (a sum of lobes prefixes its lobes')."""
-        return {p.name: p for p in self.declared()}
+        return dict(_by_name(type(self)))
 
     def get(self, name: str):
         """The value of parameter ``name`` (the leaf itself, for ``eqx.tree_at``)."""
-        if name not in self.parameters():
+        if name not in _by_name(type(self)):
             raise KeyError(f"{type(self).__name__} has no parameter {name!r}")
         return getattr(self, name)
+
+    def rebuild(self, **values) -> AbstractBRDF:
+        """A new model of this class and options with every parameter from ``values``.
+
+        On the host, through the constructor (values checked); :meth:`replace` is the
+        jittable form, for some parameters.
+        """
+        return type(self)(**values, **type(self).options(self))
 
     def replace(self, **values) -> AbstractBRDF:
         """A copy with some parameters replaced (jittable: ``eqx.tree_at``, no checks)."""
@@ -178,20 +189,16 @@ class AbstractBRDF(eqx.Module):
 
     def values(self) -> dict[str, np.ndarray]:
         """The parameter values as float64 numpy arrays, by name."""
-        return {n: np.asarray(self.get(n), np.float64) for n in self.parameters()}
+        return {n: np.asarray(getattr(self, n), np.float64) for n in _by_name(type(self))}
 
     def options(self) -> dict:
         """The static options (``eqx.field(static=True)``) by name."""
-        return {
-            f.name: getattr(self, f.name)
-            for f in dataclasses.fields(self)
-            if f.metadata.get("static", False)
-        }
+        return {name: getattr(self, name) for name in _static_names(type(self))}
 
     @property
     def n_channels(self) -> int:
         """``C``: the broadcast channel count of the per-channel parameters."""
-        shapes = [np.shape(self.get(n)) for n in self.parameters()]
+        shapes = [np.shape(v) for v in type(self).values(self).values()]
         return int(np.broadcast_shapes((1,), *[s for s in shapes if s])[0])
 
     def guess_grid(self, data) -> dict[str, Array]:
@@ -218,6 +225,40 @@ class AbstractBRDF(eqx.Module):
         """The model of a :meth:`to_dict` dict (its ``"model"`` key is not checked here)."""
         params = {k: np.asarray(v, np.float64) for k, v in d.get("params", {}).items()}
         return cls(**params, **d.get("options", {}))
+
+
+def with_values(model: AbstractBRDF, values: dict) -> AbstractBRDF:
+    """Host side: ``model`` with some parameters set from ``values``, unchecked.
+
+    For values a fit produced (inside their constraints by construction). Where every
+    array field of the class is a declared parameter the model is rebuilt from its pytree
+    structure, without the constructor (equinox's construction is a large part of a small
+    fit's host time); otherwise through the constructor.
+    """
+    cls = type(model)
+    names = _dynamic_names(cls)
+    current = {n: getattr(model, n) for n in names}
+    if set(names) == set(_by_name(cls)):
+        treedef = jax.tree_util.tree_structure(model)
+        if treedef.num_leaves == len(names):
+            leaves = [values.get(n, current[n]) for n in names]
+            return jax.tree_util.tree_unflatten(treedef, leaves)
+    return cls(**{**current, **values}, **cls.options(model))
+
+
+@functools.cache
+def _dynamic_names(cls) -> tuple[str, ...]:
+    return tuple(f.name for f in dataclasses.fields(cls) if not f.metadata.get("static", False))
+
+
+@functools.cache
+def _static_names(cls) -> tuple[str, ...]:
+    return tuple(f.name for f in dataclasses.fields(cls) if f.metadata.get("static", False))
+
+
+@functools.cache
+def _by_name(cls) -> dict[str, Param]:
+    return {p.name: p for p in declared(cls)}
 
 
 def _json_value(x):
@@ -578,4 +619,5 @@ __all__ = [
     "Lambert",
     "M_FLOOR",
     "Phong",
+    "with_values",
 ]

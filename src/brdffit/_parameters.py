@@ -39,8 +39,9 @@ that span orders of magnitude. An :class:`Interval` reaches its ends only as
 
 from __future__ import annotations
 
-import math
 import dataclasses
+import functools
+import math
 from dataclasses import dataclass
 
 import equinox as eqx
@@ -292,9 +293,13 @@ def parameter(
 
 
 def _to_array(value):
-    # tracers, ShapeDtypeStructs and sentinels pass through: only values are converted
-    if isinstance(value, int | float | np.ndarray | np.number | list | tuple):
-        return jnp.asarray(value)
+    """Python numbers and lists become numpy arrays; arrays, tracers and sentinels pass.
+
+    numpy, not JAX: building a model (as the fitter does for every result) then costs no
+    device transfer, and JAX converts the leaves where it computes with them.
+    """
+    if isinstance(value, int | float | np.number | list | tuple):
+        return np.asarray(value, np.float64)
     return value
 
 
@@ -306,6 +311,7 @@ def show(x) -> str:
     return "[" + ", ".join(f"{v:g}" for v in x.ravel()) + "]"
 
 
+@functools.cache
 def declared(cls) -> tuple[Param, ...]:
     """The :class:`Param` of each declared field of a model class, in field order."""
     out = []

@@ -23,6 +23,7 @@ cells would otherwise carry most of the squared error.
 
 from __future__ import annotations
 
+import functools
 import math
 import time
 from dataclasses import dataclass
@@ -32,7 +33,7 @@ import jax.numpy as jnp
 import numpy as np
 import optimistix as optx
 
-from .._models import AbstractBRDF
+from .._models import AbstractBRDF, with_values
 from .._parameters import show
 from .._registry import model_class
 from .._samples import Samples
@@ -96,18 +97,30 @@ def _resolve_dtype(dtype, values) -> np.dtype:
     return dtype
 
 
+def _method(model, name: str):
+    """``model.name`` without the bound-method Module that equinox builds on every method
+    lookup (a fit's host side spent most of its time building them)."""
+    return functools.partial(getattr(type(model), name), model)
+
+
+@functools.lru_cache(maxsize=256)
+def _default_model(cls, options: tuple) -> AbstractBRDF:
+    try:
+        return cls(**dict(options))
+    except TypeError as err:
+        raise ValueError(f"`fit(model_options=...)`: {err}") from None
+
+
 def _model(model, options: dict) -> AbstractBRDF:
     """The model object a fit starts from: a name, a class, or an instance."""
     if isinstance(model, str):
         model = model_class(model)
     if isinstance(model, type) and issubclass(model, AbstractBRDF):
-        try:
-            return model(**options)
-        except TypeError as err:
-            raise ValueError(f"`fit(model_options=...)`: {err}") from None
+        return _default_model(model, tuple(sorted(options.items())))
     if isinstance(model, AbstractBRDF):
         if options:
-            model = type(model)(**{**model.values(), **model.options(), **options})
+            values, old = _method(model, "values")(), _method(model, "options")()
+            model = type(model)(**{**values, **old, **options})
         return model
     raise ValueError(f"`fit(model=...)` must be a model name, class or object, got {model!r}.")
 
@@ -156,14 +169,14 @@ def prepare(
         raise ValueError(f"`fit(max_theta=...)` must be in (0, 90] degrees, got {max_theta!r}.")
 
     base = _model(model, dict(model_options or {}))
-    params = base.parameters()
+    params = _method(base, "parameters")()
     values = np.asarray(samples.values)
     n_ch = values.shape[1]
 
     # starting and fixed values: the model object's, then init's, then fixed's
-    start = base.values() if isinstance(model, AbstractBRDF) else {}
+    start = _method(base, "values")() if isinstance(model, AbstractBRDF) else {}
     if isinstance(init, AbstractBRDF):
-        init = init.values()
+        init = _method(init, "values")()
     if init is not None and not isinstance(init, dict):
         raise ValueError(f"`fit(init=...)` must be a dict or a model object, got {init!r}.")
     start.update({k: np.asarray(v, np.float64) for k, v in (init or {}).items()})
@@ -229,13 +242,12 @@ def prepare(
 
     dtype = _resolve_dtype(dtype, values)
     data = {k: v.astype(dtype, copy=False) for k, v in data.items()}
-    template = base.replace(
-        **{
-            n: jnp.asarray(
-                np.broadcast_to(start.get(n, params[n].default), shapes[n]).astype(dtype)
-            )
+    template = with_values(
+        base,
+        {
+            n: np.array(np.broadcast_to(start.get(n, params[n].default), shapes[n]), dtype)
             for n in params
-        }
+        },
     )
     layout = Layout(
         names=free,
@@ -244,13 +256,14 @@ def prepare(
         n_channels=n_ch,
         independent=bool(type(base).channels_independent) and n_ch > 1,
     )
-    # a free start must lie inside the range the fit moves in (raises naming it)
+    # a given free start must lie inside the range the fit moves in
     given = frozenset(n for n in free if n in start)
-    try:
-        layout.to_unconstrained({n: np.asarray(template.get(n)) for n in free})
-    except ValueError as err:
-        if any(repr(n) in str(err) for n in given):
-            raise ValueError(f"`fit(init=...)`: {err}") from None
+    for n in given:
+        if not np.all(constraints[n].contains(start[n])):
+            raise ValueError(
+                f"`fit(init=...)`: {n!r}: start value {show(start[n])} is outside the open "
+                f"range {constraints[n].describe()} that a fit moves in"
+            )
     rtol, atol = _tolerances(dtype)
     config = SolveConfig(layout, metric, solver, int(max_steps), rtol, atol)
     return Problem(
@@ -318,9 +331,9 @@ def start_points(problem: Problem, guessed) -> np.ndarray:
     """The ``(S, p)`` unconstrained starts: the guess's grid points, or the given start."""
     layout = problem.config.layout
     template = problem.template
+    held = _method(template, "values")()
     if guessed is None:  # every free start given
-        phys = {n: np.asarray(template.get(n), np.float64) for n in layout.names}
-        return layout.to_unconstrained(phys)[None].astype(problem.dtype)
+        return layout.to_unconstrained(held)[None].astype(problem.dtype)
     grid, scores, solved, gridded = guessed
     chosen = pick_starts(grid, scores, gridded, problem.multistart)
     rows = []
@@ -333,7 +346,7 @@ def start_points(problem: Problem, guessed) -> np.ndarray:
                 v = solved[n][k]  # (C,)
                 v = v.mean() if shape == () else v
             else:
-                v = template.get(n)
+                v = held[n]
             phys[n] = _inside(c, np.broadcast_to(np.asarray(v, np.float64), shape))
         rows.append(layout.to_unconstrained(phys))
     return np.stack(rows).astype(problem.dtype)
@@ -393,11 +406,11 @@ def make_result(problem: Problem, out: dict, seconds: float, compile_seconds: fl
         "stderr_classic": np.sqrt(np.abs(np.diag(cov_c))),
     }
     rows = {k: layout.unravel(np.asarray(v, np.float64)) for k, v in flat.items()}
-    model = problem.template.replace(
-        **{n: jnp.asarray(v) for n, v in rows["values"].items()}
-    )
-    model = jax.tree_util.tree_map(lambda a: np.asarray(a, np.float64), model)
-    zeros = {n: np.zeros(np.shape(model.get(n))) for n in problem.fixed}
+    template = problem.template
+    model = with_values(template, rows["values"])
+    model = with_values(model, _method(model, "values")())  # every leaf float64 numpy
+    values = _method(model, "values")()
+    zeros = {n: np.zeros(np.shape(values[n])) for n in problem.fixed}
     sandwich = {**rows["stderr_sandwich"], **zeros}
     classic = {**rows["stderr_classic"], **zeros}
     converged = bool(out["converged"])
