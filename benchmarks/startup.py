@@ -5,7 +5,8 @@ writes ``benchmarks/results/startup.md``.
 
 Commands, each in a fresh ``python`` process running ``brdffit.cli.main``:
 ``--version``; ``render FIT.json --size 256`` (EXR only, and with ``--png``);
-``fit scan.csv`` as the demo fits it (Cook-Torrance, eta per channel, ks held at 1);
+``fit scan.csv`` as the demo fits it (Cook-Torrance, eta per channel, ks held at 1; the
+option is ``--eta-per-channel`` or ``--per-channel eta``, whichever the variant has);
 ``demo``. The inputs (``scan.csv``, ``fit.json``) are each variant's own demo output.
 
 - **Variants.** "before" is a temporary ``git worktree`` of ``--before`` (default: the
@@ -189,7 +190,7 @@ def _commands(work: str) -> dict[str, list[str]]:
             "{W}/demo/scan.csv",
             "--model",
             "cook-torrance",
-            "--eta-per-channel",
+            "{PER_CHANNEL_ETA}",
             "--fixed",
             "ks=1,1,1",
             "--out",
@@ -200,7 +201,20 @@ def _commands(work: str) -> dict[str, list[str]]:
 
 
 def _args(template: list[str], work: str) -> list[str]:
-    return [a.replace("{W}", work) for a in template]
+    """The arguments with ``{W}`` filled in and the variant's per-channel eta option."""
+    with open(os.path.join(work, "per_channel.txt")) as fh:
+        eta = fh.read().split()
+    out = []
+    for a in template:
+        out += eta if a == "{PER_CHANNEL_ETA}" else [a.replace("{W}", work)]
+    return out
+
+
+def _per_channel_option(tree: str) -> str:
+    """``--per-channel eta`` where the variant's ``fit`` has it, else ``--eta-per-channel``."""
+    cmd = [sys.executable, "-c", _MAIN, "fit", "--help"]
+    res = subprocess.run(cmd, env=_env(tree, "off"), capture_output=True, text=True)
+    return "--per-channel eta" if "--per-channel" in res.stdout else "--eta-per-channel"
 
 
 def _breakdown(tree, work, cache, args, log) -> dict:
@@ -306,8 +320,10 @@ def _measure(opts, scratch: str, trees: dict) -> None:
     """The timed and the instrumented runs; writes the results file."""
     variants = dict(trees)
     works = {v: os.path.join(scratch, f"work-{v}") for v in variants}
-    for w in works.values():
+    for variant, w in works.items():
         os.makedirs(w)
+        with open(os.path.join(w, "per_channel.txt"), "w") as fh:
+            fh.write(_per_channel_option(variants[variant]))
     warm_caches = {v: os.path.join(scratch, f"cache-warm-{v}") for v in variants}
     commands = _commands(scratch)
     if opts.only:
