@@ -17,6 +17,7 @@ import pytest
 from helpers import assert_allclose, assert_finite
 
 import brdffit
+import brdffit as bf
 from brdffit import FormatError, MerlTable
 
 N = 90 * 90 * 180
@@ -343,3 +344,47 @@ def test_nan_and_trailing_bytes(tmp_path, synthetic):
     assert _error(p).offset == 12 + 8 * (N + 12345)
     _write_raw(p, np.r_[raw, 0.0])
     assert _error(p).offset == FILE_BYTES
+
+
+# ---------------------------------------------------------------- solid-angle weights
+
+
+def test_cell_measure_integrates_over_direction_pairs():
+    # Sum over the cells above the horizon of Omega g(centre) against the integral over
+    # both hemispheres, by hand: int int 1 = (2 pi)^2, int int cos_i cos_o = pi^2,
+    # int int cos_i^2 cos_o^2 = (2 pi / 3)^2
+    omega = bf.merl.cell_solid_angle()
+    keep = bf.merl.above_horizon()
+    wi, wo = bf.merl.cell_centre_dirs()
+    ci, co = wi[keep, 2].astype(np.float64), wo[keep, 2].astype(np.float64)
+    w = omega[keep]
+    # the cells cut by the horizon count whole or not at all: 1-2 % of the measure
+    assert_allclose(w.sum(), 4 * np.pi**2, rtol=2e-2)
+    assert_allclose(np.sum(w * ci * co), np.pi**2, rtol=2e-3)
+    assert_allclose(np.sum(w * (ci * co) ** 2), (2 * np.pi / 3) ** 2, rtol=2e-3)
+    # every cell of the grid, horizon or not: the (h, d) domain has measure 8 pi^2 exactly
+    assert_allclose(omega.sum(), 8 * np.pi**2, rtol=1e-12)
+
+
+def test_cell_measure_against_a_hand_value():
+    # cell (i_h, i_d, i_phi) = (0, 0, 0): theta_h in [0, (1/90)^2 pi/2], theta_d in
+    # [0, pi/180], phi_d in [0, pi/180]
+    h1, d1 = (1 / 90) ** 2 * np.pi / 2, np.pi / 180
+    want = 16 * np.pi * (1 - np.cos(h1)) * 0.5 * np.sin(d1) ** 2 * (np.pi / 180)
+    assert_allclose(bf.merl.cell_solid_angle([0]), [want], rtol=1e-13)
+    # the last theta_h cell against the first at the same theta_d and phi_d
+    first, last = bf.merl.cell_solid_angle([0, 89 * 90 * 180])
+    want = (np.cos((89 / 90) ** 2 * np.pi / 2) - np.cos(np.pi / 2)) / (1 - np.cos(h1))
+    assert_allclose(last / first, want, rtol=1e-12)
+
+
+def test_loaded_samples_carry_the_square_root_of_the_cell_measure(tmp_path):
+    path = tmp_path / "t.binary"
+    bf.save(bf.Lambert(kd=0.5), path)
+    s = bf.load(path, n=5000, seed=3)
+    index = np.asarray(bf.merl.dirs_to_index(s.wi, s.wo))
+    omega = bf.merl.cell_solid_angle(index)
+    assert_allclose(np.asarray(s.weight) ** 2, omega / omega.mean(), rtol=1e-12)
+    assert bf.load(path, n=5000, seed=3, weights="none").weight is None
+    with pytest.raises(ValueError, match="weights"):
+        bf.load(path, weights="cosine")

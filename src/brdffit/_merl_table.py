@@ -20,6 +20,25 @@ interval: ``theta_h = ((i_h + 1/2)/90)^2 pi/2`` (the non-linear mapping inverted
 ``theta_d = (i_d + 1/2)/90 pi/2``, ``phi_d = (i_phi + 1/2)/180 pi`` and
 ``phi_h = 0``. These angles map back to the same cell, so reading a table and
 writing it again is exact.
+
+**Cell measure.** The grid is far from uniform in directions: ``theta_h`` is sampled
+on a square-root scale, so the cells crowd the specular peak. The measure of the
+direction pairs ``(wi, wo)`` a cell stands for follows from the Jacobian of the
+half/difference parametrisation, :math:`d\omega_i\, d\omega_o = 4 \cos\theta_d\,
+d\omega_h\, d\omega_d` (for fixed ``h`` the map ``d -> wi`` is a rotation, and
+``dw_o = 4 (wo.h) dw_h`` at fixed ``wi``), integrated over the cell's intervals, over
+``phi_h`` (isotropy: ``2 pi``) and over both ``phi_d`` and ``phi_d + pi``
+(reciprocity: 2):
+
+.. math::
+    \Omega = 16 \pi\, [\cos\theta_{h,0} - \cos\theta_{h,1}]\,
+              \tfrac12 [\sin^2\theta_{d,1} - \sin^2\theta_{d,0}]\,
+              \Delta\phi_d \quad (\text{sr}^2),
+
+with ``theta_h`` at the cell's ends ``(i_h/90)^2 pi/2`` and ``((i_h + 1)/90)^2 pi/2``
+(:func:`cell_solid_angle`). A sum over cells weighted by ``Omega`` approximates the
+integral over ``(wi, wo)``: the cells of the last ``theta_h`` row stand for 1.8 million
+times the measure of those of the first (an unweighted sum counts them alike).
 """
 
 from __future__ import annotations
@@ -123,6 +142,24 @@ def cell_centre_dirs(index: ArrayLike | None = None) -> tuple[np.ndarray, np.nda
         return wi, wo
     index = np.asarray(index, np.int64)
     return wi[index], wo[index]
+
+
+def cell_solid_angle(index: ArrayLike | None = None) -> np.ndarray:
+    """The measure ``Omega`` of the direction pairs each cell stands for, in sr^2.
+
+    See the module docstring for the derivation; ``index`` as for
+    :func:`cell_centre_angles` (``None``: every cell, in flat order). Float64 numpy.
+    """
+    idx = np.arange(MERL_CELLS) if index is None else np.asarray(index, np.int64)
+    nh, nd, npd = MERL_SHAPE
+    ih, rest = np.divmod(idx, nd * npd)
+    itd, _ = np.divmod(rest, npd)
+    h0, h1 = (ih / nh) ** 2 * (np.pi / 2), ((ih + 1) / nh) ** 2 * (np.pi / 2)
+    d0, d1 = itd / nd * (np.pi / 2), (itd + 1) / nd * (np.pi / 2)
+    d_phi = np.pi / npd
+    return (
+        16.0 * np.pi * (np.cos(h0) - np.cos(h1)) * 0.5 * (np.sin(d1) ** 2 - np.sin(d0) ** 2) * d_phi
+    )
 
 
 def above_horizon(index: ArrayLike | None = None) -> np.ndarray:
@@ -235,6 +272,7 @@ __all__ = [
     "above_horizon",
     "cell_centre_angles",
     "cell_centre_dirs",
+    "cell_solid_angle",
     "dirs_to_index",
     "flat_index",
     "model_to_table",

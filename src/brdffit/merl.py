@@ -11,6 +11,8 @@ For code that builds or reads MERL tables cell by cell (``data_synth`` writes
   the flat cell index ``i_phi + 180 i_d + 180*90 i_h``.
 - :func:`cell_centre_angles` and :func:`cell_centre_dirs`: flat indices back to the
   cells' centres; :func:`above_horizon` masks the cells whose centre is above it.
+- :func:`cell_solid_angle`: the measure of the direction pairs each cell stands for, the
+  weight that makes a sum over cells an integral over ``(wi, wo)``.
 """
 
 from ._merl_table import (
@@ -21,6 +23,7 @@ from ._merl_table import (
     above_horizon as above_horizon,
     cell_centre_angles as cell_centre_angles,
     cell_centre_dirs as cell_centre_dirs,
+    cell_solid_angle as cell_solid_angle,
     dirs_to_index as dirs_to_index,
     flat_index as flat_index,
 )

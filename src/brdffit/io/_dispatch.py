@@ -31,7 +31,8 @@ def load(path, **options):
     """Read reflectance samples from ``path``; the extension picks the format.
 
     - ``.csv`` (the interchange format; degrees): option ``check_units=True``.
-    - ``.binary`` (MERL): options ``stride=1``, ``n=None``, ``seed=0``, and
+    - ``.binary`` (MERL): options ``stride=1``, ``n=None``, ``seed=0``,
+      ``weights="solid-angle"`` (each cell weighted by the directions it covers), and
       ``table=False`` (``True`` returns a :class:`brdffit.MerlTable`).
     - ``.brdf`` (pbrt/Cornell spectral): option ``channels="rgb"`` or ``"spectral"``.
     - ``.npz`` (lossless cache of :class:`brdffit.Samples`): no options.

@@ -24,6 +24,7 @@ from .._merl_table import (
     MerlTable,
     above_horizon,
     cell_centre_dirs,
+    cell_solid_angle,
     model_to_table,
 )
 from .._samples import SampleMeta, Samples
@@ -126,8 +127,18 @@ def save_merl(obj, path) -> None:
     write_merl(table, path)
 
 
+#: ``load(..., weights=...)`` for MERL files.
+WEIGHTS = ("solid-angle", "none")
+
+
 def load_merl(
-    path, *, stride: int = 1, n: int | None = None, seed: int = 0, table: bool = False
+    path,
+    *,
+    stride: int = 1,
+    n: int | None = None,
+    seed: int = 0,
+    table: bool = False,
+    weights: str = "solid-angle",
 ) -> Samples | MerlTable:
     """Read a MERL file as :class:`Samples` of its valid cells (or as a :class:`MerlTable`).
 
@@ -143,7 +154,15 @@ def load_merl(
         n: then keep a random subset of ``n`` valid cells, without replacement.
         seed: the seed of that subset (``numpy.random.default_rng``).
         table: return a :class:`MerlTable` of the whole file instead.
+        weights: ``"solid-angle"`` (default): each sample carries the measure ``Omega``
+            of the direction pairs its cell stands for
+            (:func:`brdffit.merl.cell_solid_angle`), as ``weight = sqrt(Omega / mean
+            Omega)``: the weight multiplies the residual, so a fit's sum of squares
+            approximates the integral over ``(wi, wo)`` instead of counting the cells,
+            which crowd the specular peak. ``"none"``: no weights.
     """
+    if weights not in WEIGHTS:
+        raise ValueError(f"`load(weights=...)` must be one of {WEIGHTS}, got {weights!r}.")
     tab = read_merl(path)
     if table:
         return MerlTable(tab)
@@ -178,7 +197,13 @@ def load_merl(
     )
     log.info("%s: dropped %d invalid and %d below-horizon cells", path, n_invalid, n_below)
     values = jnp.asarray(flat[:, keep].T)
-    return Samples(jnp.asarray(wi), jnp.asarray(wo), values, channels=("r", "g", "b"), meta=meta)
+    weight = None
+    if weights == "solid-angle":
+        omega = cell_solid_angle(keep)
+        weight = jnp.asarray(np.sqrt(omega / omega.mean()))
+    return Samples(
+        jnp.asarray(wi), jnp.asarray(wo), values, weight, channels=("r", "g", "b"), meta=meta
+    )
 
 
 __all__ = ["read_merl", "write_merl", "save_merl", "load_merl", "FILE_BYTES"]
