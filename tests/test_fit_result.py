@@ -28,6 +28,7 @@ SCHEMA = {
     "brdffit_version",
     "settings",
     "warnings",
+    "source",
 }
 
 

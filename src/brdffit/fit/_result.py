@@ -13,7 +13,8 @@ its static options), so any registered model round-trips with no code here::
      "seconds": t, "compile_seconds": t, "brdffit_version": "...",
      "settings": {"max_theta": 80.0, "solver": "...", "covariance": "sandwich",
                   "fixed": [...], "channels": [...]},
-     "warnings": [{"code": "...", "message": "..."}]}
+     "warnings": [{"code": "...", "message": "..."}],
+     "source": {...}}
 
 Per-channel parameters are lists, shared ones numbers. ``rmse`` is per channel in
 sr^-1 over the fitted samples; ``rmse_metric`` the RMS of the fitted metric's residual
@@ -76,6 +77,8 @@ class FitResult:
         cost: final ``0.5 sum r^2`` in metric units.
         start_costs: the cost of each start after exploration.
         warnings: the checks this fit failed (:class:`FitWarning`).
+        source: free-form facts about the input that a caller records (JSON-ready
+            values; the CLI stores the table's path, checksum and options here).
     """
 
     model: object
@@ -102,6 +105,7 @@ class FitResult:
     channels: tuple = ("r", "g", "b")
     brdffit_version: str = ""
     warnings: list = field(default_factory=list)
+    source: dict = field(default_factory=dict)
 
     # -- the model's description ---------------------------------------------------------
     @property
@@ -172,6 +176,7 @@ class FitResult:
                 "channels": [str(c) for c in self.channels],
             },
             warnings=[{"code": w.code, "message": w.message} for w in self.warnings],
+            source=dict(self.source),
         )
         return out
 
@@ -211,6 +216,7 @@ class FitResult:
             channels=tuple(settings.get("channels", ("r", "g", "b"))),
             brdffit_version=str(d.get("brdffit_version", "")),
             warnings=[FitWarning(w["code"], w["message"]) for w in d.get("warnings", [])],
+            source=dict(d.get("source", {})),
         )
 
     @classmethod
