@@ -13,7 +13,7 @@ import pytest
 
 import brdffit
 import data_synth
-from brdffit.fit._solver import FTOL, XTOL, NormalDescent
+from brdffit.fit._solver import DAMPING_FLOOR, FTOL, MAX_STEP, XTOL, NormalDescent
 
 
 def _queried(jac, residual, y=None, rtol=1e-8, atol=1e-10):
@@ -25,16 +25,22 @@ def _queried(jac, residual, y=None, rtol=1e-8, atol=1e-10):
 
 
 def _augmented(jac, r, step_size):
-    # [J; sqrt(lambda) I] delta = [r; 0], lambda = 1 / step_size; the step is -delta
+    # [J; sqrt(lambda) D] delta = [r; 0], lambda = 1 / step_size, D^2 the diagonal of J^T J
+    # floored at DAMPING_FLOOR of its largest entry (Marquardt); the step is -delta, shrunk
+    # so that no coordinate moves by more than MAX_STEP
     p = jac.shape[1]
-    a = np.vstack([jac, np.sqrt(1.0 / step_size) * np.eye(p)])
-    return np.linalg.lstsq(a, np.concatenate([r, np.zeros(p)]), rcond=None)[0]
+    d2 = np.sum(jac * jac, axis=0)
+    d2 = np.maximum(d2, DAMPING_FLOOR * d2.max())
+    a = np.vstack([jac, np.sqrt(1.0 / step_size) * np.diag(np.sqrt(d2))])
+    delta = np.linalg.lstsq(a, np.concatenate([r, np.zeros(p)]), rcond=None)[0]
+    return delta * min(1.0, MAX_STEP / np.abs(delta).max())
 
 
 @pytest.mark.parametrize("step_size", [1e-3, 0.37, 1.0, 1e6])
 def test_step_solves_the_augmented_least_squares_problem(step_size):
     rng = np.random.default_rng(3)
-    jac = rng.normal(size=(40, 5)) * np.array([1e-2, 1.0, 10.0, 0.3, 3.0])  # uneven columns
+    # uneven columns, one of them below the damping floor
+    jac = rng.normal(size=(40, 5)) * np.array([1e-3, 1.0, 10.0, 0.3, 3.0])
     r = rng.normal(size=40)
     descent, state = _queried(jnp.asarray(jac), r, y=np.full(5, 3.0))
     step, result = descent.step(jnp.asarray(step_size), state)

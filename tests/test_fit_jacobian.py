@@ -122,7 +122,8 @@ def test_a_fit_resolved_to_rounding_stops_as_converged():
     layout = problem.config.layout
     fn = residual_fn(layout, problem.config.metric)
     args = (problem.template, with_scale("cosine-weighted", lambda d: d)(problem.data))
-    y0 = jnp.asarray(layout.to_unconstrained(one.params))
+    start = {k: np.maximum(v, 1e-9) for k, v in one.params.items()}  # inside every range
+    y0 = jnp.asarray(layout.to_unconstrained(start))
     y0 = y0 + 0.02 * jnp.sign(y0)  # a start beside the minimum
     ref = optx.least_squares(
         fn, optx.LevenbergMarquardt(1e-12, 1e-14), y0, args, max_steps=2000, throw=False
@@ -134,8 +135,8 @@ def test_a_fit_resolved_to_rounding_stops_as_converged():
     # atol: the red kd runs to its bound 0 (1e-14 and below), where the point at which
     # the drift stops is arbitrary and only a value far below the others' matters
     for k in one.free:
-        np.testing.assert_allclose(one.params[k], np.asarray(phys[k]), rtol=1e-5, atol=1e-10)
-        np.testing.assert_allclose(many.params[k], np.asarray(phys[k]), rtol=1e-5, atol=1e-10)
+        np.testing.assert_allclose(one.params[k], np.asarray(phys[k]), rtol=1e-5, atol=1e-8)
+        np.testing.assert_allclose(many.params[k], np.asarray(phys[k]), rtol=1e-5, atol=1e-8)
 
 
 @pytest.mark.parametrize("solver", ["dogleg", "levenberg-marquardt"])

@@ -38,6 +38,7 @@ from .._parameters import show
 from .._registry import model_class
 from .._samples import Samples
 from .._version import __version__
+from ._checks import checks
 from ._guess import grid_subset, pick_starts
 from ._layout import Layout
 from ._metrics import check_metric
@@ -414,6 +415,11 @@ def make_result(problem: Problem, out: dict, seconds: float, compile_seconds: fl
     sandwich = {**rows["stderr_sandwich"], **zeros}
     classic = {**rows["stderr_classic"], **zeros}
     converged = bool(out["converged"])
+    message = _message(out["result"], converged)
+    rho = correlation(cov_s)
+    warnings = checks(
+        layout, values, sandwich, rho, {**out, "message": message}, problem.data
+    )
     return FitResult(
         model=model,
         stderr=sandwich if problem.covariance == "sandwich" else classic,
@@ -421,7 +427,7 @@ def make_result(problem: Problem, out: dict, seconds: float, compile_seconds: fl
         rmse_metric=np.asarray(out["rmse_metric"], np.float64),
         metric=problem.config.metric,
         converged=converged,
-        message=_message(out["result"], converged),
+        message=message,
         iterations=int(out["steps"]),
         n_samples=problem.n_samples,
         seconds=float(seconds),
@@ -433,7 +439,8 @@ def make_result(problem: Problem, out: dict, seconds: float, compile_seconds: fl
         free=layout.names,
         stderr_sandwich=sandwich,
         stderr_classic=classic,
-        correlation=correlation(cov_s),
+        correlation=rho,
+        warnings=warnings,
         cost=float(out["cost"]),
         start_costs=np.asarray(out["start_costs"], np.float64),
         channels=problem.channels,

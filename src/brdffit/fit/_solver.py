@@ -16,9 +16,9 @@ MINPACK's ``lmpar`` does: ``query`` (once per accepted point) forms ``J^T J`` an
 ``J^T J`` from per-channel Gram matrices (:func:`channel_normal`). Normal equations
 square the condition number of ``J``; they are solved with the columns scaled to unit
 norm (Jacobi preconditioning, which leaves the step unchanged), so that float32 fits
-stay well conditioned too. The damping stays ``lambda I`` in the solver's coordinates,
-as optimistix's: in scaled coordinates (Marquardt's form) a parameter whose effect
-vanishes at its bound, such as a ``kd`` of 1e-6, took steps of thousands in ``u``.
+stay well conditioned too. The damping is Marquardt's, ``lambda D^2`` with ``D^2`` the
+diagonal of ``J^T J`` under a floor (:data:`DAMPING_FLOOR`), and no coordinate moves by
+more than :data:`MAX_STEP` in one step.
 
 **Two stops at a minimum resolved to rounding.** optimistix stops when a step changes
 both ``y`` and the residuals by less than ``atol + rtol |.|`` (its Cauchy criterion),
@@ -53,14 +53,27 @@ import optimistix as optx
 from jax import Array
 
 #: :meth:`NormalDescent.exhausted`: the relative cost reduction below which no step is
-#: worth taking (MINPACK's ``ftol``; scipy's default is 1e-8).
-FTOL = 1e-14
+#: worth taking (MINPACK's ``ftol``; scipy's default is 1e-8). The step left then moves a
+#: parameter by at most ``sqrt(2 FTOL (n - p))`` of its standard error: 1 % of one at
+#: 5e4 residuals. At 1e-14 a fit of a real metal crept for 250 steps, each lowering the
+#: cost by 1e-13 of it.
+FTOL = 1e-12
 #: The ``xtol`` stop: a step that moves no coordinate by more than this many times the
 #: Cauchy tolerance ``atol + rtol |y|`` is not taken. Near a parameter at its bound the
 #: last steps of about 1.4 tolerances were rejected (the cost rose by rounding) 14 times
 #: in a row while the damping fell to where it mattered; a step of ten tolerances moves
 #: a parameter by 1e-7 of itself in float64, far below its standard error.
 XTOL = 10.0
+
+#: :class:`NormalDescent` damps with ``lambda D^2``, ``D^2`` the diagonal of ``J^T J``
+#: (Marquardt 1963; MINPACK scales alike) floored at this fraction of its largest entry.
+#: Without the floor, a parameter whose effect vanishes at its bound (a ``kd`` of 1e-6, whose
+#: column of ``J`` is 1e-6 of the others) is hardly damped and took steps of thousands in
+#: ``u``; with ``lambda I`` instead (optimistix's form), a real metal took twice the steps.
+DAMPING_FLOOR = 1e-4
+#: The largest move of one coordinate in one step: a positive parameter changes by at most
+#: a factor ``e^5`` per step, so one step cannot fling it to where its transform underflows.
+MAX_STEP = 5.0
 
 #: The trust region of :class:`LevenbergMarquardt`: the damping is cut 100x (not 3.5x)
 #: after a step whose actual reduction is at least half (not 99 %) of the predicted
@@ -129,7 +142,7 @@ class _NormalState(eqx.Module):
 
 
 class NormalDescent(optx.AbstractDescent):
-    r"""Damped Newton (Levenberg-Marquardt) steps ``-(J^T J + lambda I)^{-1} J^T r``.
+    r"""Damped Newton (Levenberg-Marquardt) steps ``-(J^T J + lambda D^2)^{-1} J^T r``.
 
     ``y`` must be a flat vector. ``lambda = 1 / step_size``; a step size at or below the
     dtype's epsilon gives a zero step, as in optimistix's ``damped_newton_step``. The
@@ -192,8 +205,14 @@ class NormalDescent(optx.AbstractDescent):
         ok = step_size > jnp.finfo(step_size.dtype).eps
         damping = jnp.where(ok, 1.0 / jnp.where(ok, step_size, 1.0), 1.0).astype(dtype)
         # lambda I in the solver's coordinates is lambda / scale^2 on the scaled diagonal
-        damped = state.jtj + jnp.diag(damping / (state.scale * state.scale))
+        # Marquardt's damping lambda D^2, D^2 = diag(J^T J) floored at DAMPING_FLOOR of its
+        # largest entry; on the scaled system (unit diagonal) that is lambda D^2 / scale^2
+        s2 = state.scale * state.scale
+        d2 = jnp.maximum(s2, DAMPING_FLOOR * jnp.max(s2))
+        damped = state.jtj + jnp.diag(damping * d2 / s2)
         delta = -cholesky_solve(damped, state.jtr) / state.scale
+        big = jnp.max(jnp.abs(delta))  # no coordinate moves by more than MAX_STEP
+        delta = delta * jnp.minimum(1.0, MAX_STEP / jnp.where(big > 0, big, 1.0))
         finite = jnp.all(jnp.isfinite(delta))
         # MINPACK's xtol: a step below the solver's tolerance is not taken (module doc)
         tolerance = XTOL * (self.atol + self.rtol * jnp.abs(state.y))
