@@ -174,7 +174,7 @@ def read_csv(path, *, check_units: bool = True) -> Samples:
     if bad.any():
         r, c = np.argwhere(bad)[0]
         raise FormatError(
-            path, f"column {names[c]!r}: non-finite value {data[r, c]!r}", line=int(lineno_of[r])
+            path, f"column {names[c]!r}: non-finite value {data[r, c]:g}", line=int(lineno_of[r])
         )
     col = {name: data[:, k] for name, k in header.items()}
     theta = np.stack([col["theta_i"], col["theta_o"]], axis=1)
@@ -185,7 +185,7 @@ def read_csv(path, *, check_units: bool = True) -> Samples:
         name = ("theta_i", "theta_o")[c]
         raise FormatError(
             path,
-            f"column {name!r}: {theta[r, c]!r} degrees is outside [0, 90] (above the horizon)",
+            f"column {name!r}: {theta[r, c]:g} degrees is outside [0, 90] (above the horizon)",
             line=int(lineno_of[r]),
         )
     if check_units and looks_like_radians(theta, phi):
@@ -203,7 +203,7 @@ def read_csv(path, *, check_units: bool = True) -> Samples:
         if neg.any():
             r = int(np.argmax(neg))
             raise FormatError(
-                path, f"column 'weight': negative weight {col[WEIGHT][r]!r}", line=int(lineno_of[r])
+                path, f"column 'weight': negative weight {col[WEIGHT][r]:g}", line=int(lineno_of[r])
             )
         weight = jnp.asarray(col[WEIGHT])
     channels = RGB if "r" in col else VALUE

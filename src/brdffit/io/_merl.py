@@ -86,7 +86,7 @@ def read_merl(path) -> np.ndarray:
     finite = np.isfinite(raw)
     if not finite.all():
         k = int(np.argmin(finite))
-        raise FormatError(path, f"non-finite value {raw[k]!r}", offset=HEADER_BYTES + 8 * k)
+        raise FormatError(path, f"non-finite value {float(raw[k])!r}", offset=HEADER_BYTES + 8 * k)
     return raw.reshape((3,) + MERL_SHAPE) * _scale()
 
 

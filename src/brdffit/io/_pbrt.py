@@ -55,7 +55,7 @@ def _numbers(path, raw: bytes) -> tuple[np.ndarray, np.ndarray]:
     bad = ~np.isfinite(vals)
     if bad.any():
         k = int(np.argmax(bad))
-        raise FormatError(path, f"non-finite value {vals[k]!r}", offset=int(offs[k]))
+        raise FormatError(path, f"non-finite value {float(vals[k])!r}", offset=int(offs[k]))
     return vals, offs
 
 
@@ -139,7 +139,7 @@ def read_pbrt_brdf(path, *, channels: str = "rgb") -> Samples:
         k = 1 + nw + r * rec + 2 * c
         raise FormatError(
             path,
-            f"theta {theta[r, c]!r} rad is outside [0, pi/2] (record {r + 1}; the format "
+            f"theta {float(theta[r, c])!r} rad is outside [0, pi/2] (record {r + 1}; the format "
             "takes radians)",
             offset=int(offs[k]),
         )

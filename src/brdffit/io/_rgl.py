@@ -216,7 +216,7 @@ def _array(path, raw: bytes, fld: _Field, *, floating: bool = True) -> np.ndarra
             k = int(np.argmin(finite))
             raise FormatError(
                 path,
-                f"field {fld.name!r}: non-finite value {arr[k]!r} at flat index {k}",
+                f"field {fld.name!r}: non-finite value {float(arr[k])!r} at flat index {k}",
                 offset=fld.offset + fld.dtype.itemsize * k,
             )
         arr = arr.astype(np.float64)
