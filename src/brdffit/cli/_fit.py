@@ -1,39 +1,62 @@
 """Fit an analytic BRDF to measured tables and write the parameters as JSON.
 
-Each TABLE is read with brdffit.load (.csv, .binary, .brdf, .npz). Only samples
-with theta_i and theta_o at or below --max-theta (default 80 degrees) are fitted.
-With one table the result goes to --out (default <stem>.fit.json); with several,
-all are fitted in one batched solve and written to --out-dir DIR/<stem>.json
-together with DIR/summary.csv. A table of parameters ± standard errors (sandwich
-covariance), the RMSE per channel in sr^-1, convergence and time is printed.
+Each TABLE is read with brdffit.load (.csv, .binary MERL, .brdf Cornell/pbrt, .bsdf
+RGL, .npz), fitted and written before the next one is read, so memory does not grow
+with the number of tables. One table goes to --out (default <stem>.fit.json); with
+--out-dir DIR (needed for several tables) each table goes to DIR/<stem>.json as soon
+as its fit ends, and DIR/summary.csv (one row per table: status, convergence, warning
+codes, RMSEs, parameters and standard errors) is rewritten after each table. Each
+JSON records under "source" the table's path, sha256 and the options that change the
+result; --resume skips the tables whose JSON matches them.
 
---model takes any registered model name (brdffit.model_names(); plugins add
-theirs through the "brdffit.models" entry point group). --fixed, --init,
---bounds and --per-channel work for any parameter the model declares.
+A MERL table is fitted on a random subsample of the cells in the fit domain
+(--samples, default {samples:,}; --all-samples for every cell): past that count more
+cells change neither the parameters beyond their standard errors nor the rendered
+colour difference (benchmarks/results/fit_samples.md). An RGL table is sampled at
+--samples direction pairs. CSV, Cornell and NPZ tables are fitted whole. Only
+samples with theta_i and theta_o at or below --max-theta (default 80 degrees) are
+fitted.
+
+Printed per table: parameters ± standard errors (sandwich covariance), the RMSE of f
+in sr^-1 and the RMSE of the fitted metric, each labelled, convergence, and the solve
+and compile times apart; each check the fit failed as one line on stderr,
+"TABLE: warning CODE: message". A table that cannot be read or fitted is reported
+and the run goes on; the final lines list which tables failed and why. Ctrl-C stops
+after the table in progress is saved (twice: abandons it) and lists what was done.
+
+exit status:
+  0    every table fitted and converged (and, with --strict, raised no warning)
+  1    bad input: a bad option value, an unwritable output, or a table that could
+       not be read or fitted (the others are still fitted)
+  2    a usage error found by the argument parser (unknown option, bad choice)
+  3    a fit did not converge, or with --strict a fit raised a warning
+  130  interrupted (Ctrl-C)
+  With several tables the highest-priority status wins: 130, then 1, then 3.
+
+Fits run in float64 (--float32 for speed) with one XLA thread unless XLA_FLAGS is
+set. Compiled solves are cached on disk (BRDFFIT_CACHE_DIR; "off" disables), so a
+second run with tables of the same size does not compile again.
 
 examples:
   brdffit fit acrylic.csv --model cook-torrance --out acrylic.json
-  brdffit fit cayman.brdf --model coupled-cook-torrance --require-converged
+  brdffit fit merl/*.binary --out-dir fits/             # a whole database
+  brdffit fit merl/*.binary --out-dir fits/ --resume    # after an interruption
+  brdffit fit gold.binary --all-samples --strict
+  brdffit fit cayman.brdf --model coupled-cook-torrance
   brdffit fit gold.csv --fresnel schlick --fixed eta=1.5 --metric log
-  brdffit fit gold.csv --per-channel eta --bounds m=0.01,0.5
-  brdffit fit a.csv b.csv c.csv --out-dir fits/
-
-exit status: 0 on success; 1 on bad input (message on stderr); 3 when
---require-converged is given and a fit did not converge. Fits run in float64
-(--float32 for speed) with one XLA thread unless XLA_FLAGS is set. Compiled
-solves are cached on disk (BRDFFIT_CACHE_DIR), so a second run with tables of
-the same size does not compile again.
+  brdffit fit gold.csv --per-channel eta --bounds m=0.01,0.5 --init m=0.1
 """
 
 from __future__ import annotations
 
 import argparse
-import csv
-import io
-import os
+import logging
 import sys
 
+from ._sampling import DEFAULT_SAMPLES
+
 HELP = "fit an analytic BRDF model to measured tables (JSON out)"
+__doc__ = __doc__.replace("{samples:,}", f"{DEFAULT_SAMPLES:,}")
 
 _METRICS = ("l2", "cosine-weighted", "log", "cube-root")
 _SOLVERS = ("levenberg-marquardt", "dogleg")
@@ -41,7 +64,7 @@ _SOLVERS = ("levenberg-marquardt", "dogleg")
 
 def _assignment(text: str) -> tuple[str, list[float]]:
     name, sep, value = text.partition("=")
-    if not sep or not name:
+    if not sep or not name.strip():
         raise argparse.ArgumentTypeError(f"expected NAME=VALUE[,VALUE...], got {text!r}")
     try:
         return name.strip(), [float(v) for v in value.split(",")]
@@ -49,92 +72,142 @@ def _assignment(text: str) -> tuple[str, list[float]]:
         raise argparse.ArgumentTypeError(f"not a number in {text!r}") from None
 
 
+def _count(text: str) -> int:
+    try:
+        n = int(float(text.replace("_", "")))  # 40000, 4e4, 40_000
+    except ValueError:
+        raise argparse.ArgumentTypeError(f"expected a count, got {text!r}") from None
+    if n < 1:
+        raise argparse.ArgumentTypeError(f"expected a count of at least 1, got {text!r}")
+    return n
+
+
+def model_help() -> str:
+    """One line per registered model: its name and its class docstring's first line."""
+    import brdffit
+
+    lines = ["models (--model; plugins add theirs through the 'brdffit.models' entry points):"]
+    for name in brdffit.model_names():
+        doc = (brdffit.model_class(name).__doc__ or "").strip().splitlines()
+        first = doc[0].replace("``", "") if doc else ""
+        lines.append(f"  {name:<24}{first}")
+    return "\n".join(lines)
+
+
+def _format_help_with_models(parser: argparse.ArgumentParser):
+    """``format_help`` of ``parser`` with the model list (imports brdffit only for --help)."""
+    plain = parser.format_help
+
+    def format_help() -> str:
+        try:
+            models = model_help()
+        except Exception as err:  # noqa: BLE001 - a broken plugin must not break --help
+            models = f"models: could not be listed ({err})"
+        return plain() + "\n" + models + "\n"
+
+    return format_help
+
+
 def add_arguments(parser: argparse.ArgumentParser) -> None:
+    parser.format_help = _format_help_with_models(parser)
     parser.add_argument("tables", nargs="+", metavar="TABLE", help="measured table(s)")
-    parser.add_argument(
-        "--model", default="cook-torrance", help="model name (default cook-torrance)"
+    model = parser.add_argument_group("model and fit")
+    model.add_argument(
+        "--model", default="cook-torrance", help="model name, listed below (default cook-torrance)"
     )
-    parser.add_argument("--metric", choices=_METRICS, default="cosine-weighted")
-    parser.add_argument("--solver", choices=_SOLVERS, default="levenberg-marquardt")
-    parser.add_argument(
-        "--per-channel",
-        action="append",
-        default=[],
-        metavar="NAME",
-        help="fit one value per channel of a shared parameter (repeatable), e.g. eta",
+    model.add_argument(
+        "--metric", choices=_METRICS, default=None, help="residual metric (default: the fitter's)"
     )
-    parser.add_argument(
-        "--bounds",
-        type=_assignment,
-        action="append",
-        default=[],
-        metavar="NAME=LO,HI",
-        help="narrow a parameter's range (repeatable), e.g. m=0.01,0.5",
+    model.add_argument(
+        "--solver", choices=_SOLVERS, default=None, help="least-squares solver (default LM)"
     )
-    parser.add_argument("--fresnel", choices=("dielectric", "schlick"), default=None)
-    parser.add_argument("--distribution", choices=("beckmann", "phong"), default=None)
-    parser.add_argument(
-        "--fixed",
-        type=_assignment,
-        action="append",
-        default=[],
-        metavar="NAME=VALUE",
+    model.add_argument(
+        "--fresnel", choices=("dielectric", "schlick"), default=None,
+        help="Fresnel term of a Cook-Torrance model (default dielectric)",
+    )  # fmt: skip
+    model.add_argument(
+        "--distribution", choices=("beckmann", "phong"), default=None,
+        help="microfacet distribution of a Cook-Torrance model (default beckmann)",
+    )  # fmt: skip
+    model.add_argument(
+        "--fixed", type=_assignment, action="append", default=[], metavar="NAME=VALUE",
         help="hold a parameter at a value (repeatable; per channel: kd=0.1,0.2,0.3)",
+    )  # fmt: skip
+    model.add_argument(
+        "--init", type=_assignment, action="append", default=[], metavar="NAME=VALUE",
+        help="start a parameter from a value instead of the data's guess (repeatable)",
+    )  # fmt: skip
+    model.add_argument(
+        "--bounds", type=_assignment, action="append", default=[], metavar="NAME=LO,HI",
+        help="narrow a parameter's range (repeatable), e.g. m=0.01,0.5",
+    )  # fmt: skip
+    model.add_argument(
+        "--per-channel", action="append", default=[], metavar="NAME",
+        help="fit one value per channel of a shared parameter (repeatable), e.g. eta",
+    )  # fmt: skip
+    model.add_argument(
+        "--multistart", type=int, default=8, metavar="N",
+        help="starting points explored (default 8)",
+    )  # fmt: skip
+    model.add_argument(
+        "--max-steps", type=int, default=256, metavar="N",
+        help="solver steps per start (default 256)",
+    )  # fmt: skip
+    model.add_argument(
+        "--max-theta", type=float, default=80.0, metavar="DEG",
+        help="fit only theta_i, theta_o at or below this, in degrees (default 80)",
+    )  # fmt: skip
+    model.add_argument(
+        "--covariance", choices=("sandwich", "classic"), default=None,
+        help="form of the standard errors (default sandwich)",
+    )  # fmt: skip
+    model.add_argument("--float32", action="store_true", help="compute in float32 (faster)")
+
+    data = parser.add_argument_group("samples")
+    data.add_argument(
+        "--samples", type=_count, default=None, metavar="N",
+        help=f"cells of each MERL table (direction pairs of each RGL table) to fit, drawn at "
+        f"random in the fit domain (default {DEFAULT_SAMPLES:,})",
+    )  # fmt: skip
+    data.add_argument(
+        "--all-samples", action="store_true", help="fit every valid cell of a MERL table"
     )
-    parser.add_argument(
-        "--init",
-        type=_assignment,
-        action="append",
-        default=[],
-        metavar="NAME=VALUE",
-        help="starting value of a parameter (repeatable)",
-    )
-    parser.add_argument("--multistart", type=int, default=8, help="starting points (default 8)")
-    parser.add_argument("--max-steps", type=int, default=256)
-    parser.add_argument("--max-theta", type=float, default=80.0, help="fit domain, degrees")
-    parser.add_argument("--covariance", choices=("sandwich", "classic"), default="sandwich")
-    parser.add_argument("--float32", action="store_true", help="compute in float32")
-    parser.add_argument("--out", "-o", default=None, help="JSON file (one table)")
-    parser.add_argument("--out-dir", default=None, help="folder for several tables")
-    parser.add_argument(
-        "--require-converged",
-        action="store_true",
-        help="exit with status 3 if a fit did not converge",
+    data.add_argument(
+        "--seed", type=int, default=0, help="seed of the random subsample (default 0)"
     )
 
-
-def _write_text(path: str, text: str) -> None:
-    from .._atomic import atomic_open
-
-    with atomic_open(path, "w") as fh:
-        fh.write(text)
-
-
-def _stem(path: str) -> str:
-    return os.path.splitext(os.path.basename(path))[0]
-
-
-def _summary_csv(paths, results) -> str:
-    names = list(results[0].params)
-    buf = io.StringIO()
-    w = csv.writer(buf)
-    header = ["table", "model", "converged", "rmse_mean", "n_samples", "iterations", "seconds"]
-    cols = []
-    for n in names:
-        size = int(results[0].params[n].size)
-        cols += [(n, i) for i in range(size)] if size > 1 else [(n, None)]
-    header += [f"{n}_{i}" if i is not None else n for n, i in cols]
-    header += [f"stderr_{n}_{i}" if i is not None else f"stderr_{n}" for n, i in cols]
-    w.writerow(header)
-    for p, r in zip(paths, results, strict=True):
-        row = [p, r.model_name, r.converged, f"{float(r.rmse.mean()):.9g}", r.n_samples]
-        row += [r.iterations, f"{r.seconds:.4f}"]
-        for src in (r.params, r.stderr):
-            for n, i in cols:
-                v = src[n].reshape(-1)
-                row.append(f"{float(v[0 if i is None else i]):.12g}")
-        w.writerow(row)
-    return buf.getvalue()
+    out = parser.add_argument_group("output")
+    out.add_argument(
+        "--out", "-o", default=None, help="JSON file of one table (default <stem>.fit.json)"
+    )
+    out.add_argument(
+        "--out-dir", default=None, metavar="DIR",
+        help="folder for DIR/<stem>.json per table and DIR/summary.csv (any number of tables)",
+    )  # fmt: skip
+    out.add_argument(
+        "--resume", action="store_true",
+        help="skip tables whose JSON exists with the same input sha256 and options",
+    )  # fmt: skip
+    out.add_argument(
+        "--strict", action="store_true", help="exit with status 3 if any fit raised a warning"
+    )
+    out.add_argument(
+        "--require-converged", action="store_true",
+        help="accepted for old scripts; no effect (a fit that did not converge exits 3)",
+    )  # fmt: skip
+    out.add_argument(
+        "--jobs", type=int, default=1, metavar="N",
+        help="tables in flight at once, each on its own thread (default 1)",
+    )  # fmt: skip
+    bar = out.add_mutually_exclusive_group()
+    bar.add_argument(
+        "--progress", dest="progress", action="store_true", default=None,
+        help="show the progress bar over tables (default: on a terminal, several tables)",
+    )  # fmt: skip
+    bar.add_argument("--no-progress", dest="progress", action="store_false", help="hide it")
+    out.add_argument(
+        "--verbose", "-v", action="store_true", help="also print informational messages"
+    )
 
 
 def run(args) -> int:
@@ -142,70 +215,35 @@ def run(args) -> int:
 
     if not args.float32:
         jax.config.update("jax_enable_x64", True)
-    import numpy as np
 
-    import brdffit
+    from . import _fit_outputs
+    from ._fit_options import settings_from_args
+    from ._fit_stream import Run
 
-    if len(args.tables) > 1 and args.out is not None:
-        raise ValueError("--out takes one table; with several tables use --out-dir DIR")
-    if len(args.tables) > 1 and args.out_dir is None:
-        raise ValueError(f"{len(args.tables)} tables need --out-dir DIR")
-    def value(v):
-        return np.asarray(v if len(v) > 1 else v[0])
-
-    bounds = {}
-    for k, v in args.bounds:
-        if len(v) != 2:
-            raise ValueError(f"--bounds {k}=LO,HI takes two numbers, got {len(v)}")
-        bounds[k] = tuple(v)
-    options = {
-        k: v for k, v in (("fresnel", args.fresnel), ("distribution", args.distribution)) if v
-    }
-    kwargs = dict(
-        metric=args.metric,
-        solver=args.solver,
-        init={k: value(v) for k, v in args.init} or None,
-        fixed={k: value(v) for k, v in args.fixed},
-        bounds=bounds or None,
-        per_channel=tuple(args.per_channel),
-        multistart=args.multistart,
-        dtype=np.float32 if args.float32 else np.float64,
-        max_steps=args.max_steps,
-        max_theta=args.max_theta,
-        covariance=args.covariance,
-        model_options=options or None,
-    )
-    tables = [brdffit.load(p) for p in args.tables]
-    for path, table in zip(args.tables, tables, strict=True):
-        if table.meta.n_negative:  # real data, kept and fitted; said once per table
-            print(
-                f"{path}: {table.meta.n_negative} of {len(table)} samples have a negative "
-                "channel (measurement noise or out-of-gamut colour); kept as data",
-                file=sys.stderr,
+    if args.verbose:
+        handler = logging.StreamHandler(sys.stderr)
+        handler.setFormatter(logging.Formatter("brdffit fit: %(message)s"))
+        cli_log = logging.getLogger("brdffit.cli")
+        cli_log.addHandler(handler)
+        cli_log.setLevel(logging.INFO)
+    if args.jobs < 1:
+        raise ValueError(f"--jobs must be at least 1, got {args.jobs}")
+    tables = list(dict.fromkeys(args.tables))  # a table named twice is fitted once
+    settings = settings_from_args(args)
+    if settings.samples is None:
+        rgl = [t for t in tables if t.lower().endswith(".bsdf")]
+        if rgl:
+            raise ValueError(
+                f"--all-samples: {rgl[0]} is an RGL table, which has no cells to take all "
+                "of; give --samples N"
             )
-        if table.meta.n_dropped:
-            print(f"{path}: {table.meta.n_dropped} invalid cells dropped on load", file=sys.stderr)
-    if len(tables) == 1:
-        results = [brdffit.fit(tables[0], args.model, **kwargs)]
-        outs = [args.out or f"{_stem(args.tables[0])}.fit.json"]
-    else:
-        os.makedirs(args.out_dir, exist_ok=True)
-        results = brdffit.fit_many(tables, args.model, **kwargs)
-        outs = [os.path.join(args.out_dir, f"{_stem(p)}.json") for p in args.tables]
-    for path, res, out in zip(args.tables, results, outs, strict=True):
-        res.to_json(out)
-        print(f"{path}  ->  {out}")
-        print(res.summary())
-    if len(tables) > 1:
-        summary = os.path.join(args.out_dir, "summary.csv")
-        _write_text(summary, _summary_csv(args.tables, results))
-        print(f"summary: {summary}")
-    bad = [p for p, r in zip(args.tables, results, strict=True) if not r.converged]
-    if bad and args.require_converged:
-        print(
-            f"brdffit fit: error: did not converge: {', '.join(bad)} "
-            f"({results[[r.converged for r in results].index(False)].message})",
-            file=sys.stderr,
-        )
-        return 3
-    return 0
+    outputs = _fit_outputs.plan(tables, args.out, args.out_dir)
+    run = Run(
+        tables, outputs, settings, resume=args.resume, strict=args.strict, jobs=args.jobs,
+        progress=args.progress,
+    )  # fmt: skip
+    try:
+        return run.execute()
+    finally:
+        if args.verbose:
+            cli_log.removeHandler(handler)
