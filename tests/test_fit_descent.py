@@ -106,8 +106,11 @@ def test_near_the_threshold_the_reduction_is_exact(factor, exhausted):
     r -= jac @ np.linalg.lstsq(jac, r, rcond=None)[0]  # orthogonal to J: R = 0 ...
     u = jac @ np.ones(4)
     cost0 = 0.5 * (r @ r)
-    r += np.sqrt(2 * factor * FTOL * cost0) * u / np.linalg.norm(u) / np.sqrt(
-        _reduction(jac, u / np.linalg.norm(u)) * 2
+    r += (
+        np.sqrt(2 * factor * FTOL * cost0)
+        * u
+        / np.linalg.norm(u)
+        / np.sqrt(_reduction(jac, u / np.linalg.norm(u)) * 2)
     )  # ... plus a component along J with R = factor FTOL cost
     g, cost = jac.T @ r, 0.5 * (r @ r)
     assert 0.5 * (g @ g) / np.trace(jac.T @ jac) <= FTOL * cost

@@ -92,7 +92,9 @@ def test_descent_normal_equations_match_the_dense_jacobian(model, kwargs):
     np.testing.assert_allclose(np.asarray(state.scale), d, rtol=1e-10)
     scaled = jtj / np.outer(d, d)
     np.testing.assert_allclose(np.asarray(state.jtj), scaled, rtol=1e-10, atol=1e-12)
-    np.testing.assert_allclose(np.asarray(state.jtr), jtr / d, rtol=1e-10, atol=1e-12 * abs(jtr / d).max())
+    np.testing.assert_allclose(
+        np.asarray(state.jtr), jtr / d, rtol=1e-10, atol=1e-12 * abs(jtr / d).max()
+    )
 
 
 @pytest.mark.parametrize("solver", ["levenberg-marquardt", "dogleg"])

@@ -194,9 +194,7 @@ def test_fit_many_float32_with_workers_finishes(table):
     out = {}
 
     def run():
-        out["res"] = brdffit.fit_many(
-            [table, table], dtype=np.float32, multistart=2, workers=2
-        )
+        out["res"] = brdffit.fit_many([table, table], dtype=np.float32, multistart=2, workers=2)
 
     worker = threading.Thread(target=run, daemon=True)
     worker.start()

@@ -132,7 +132,9 @@ def test_a_plugin_package_adds_a_model_through_its_entry_point(tmp_path, monkeyp
     )
     info = tmp_path / "brdffit_plugin_demo-0.1.dist-info"
     info.mkdir()
-    (info / "METADATA").write_text("Metadata-Version: 2.1\nName: brdffit-plugin-demo\nVersion: 0.1\n")
+    (info / "METADATA").write_text(
+        "Metadata-Version: 2.1\nName: brdffit-plugin-demo\nVersion: 0.1\n"
+    )
     (info / "entry_points.txt").write_text(
         "[brdffit.models]\nplugin-lobe = brdffit_plugin_demo:PluginLobe\n"
     )

@@ -46,7 +46,9 @@ def test_transforms_against_hand_values():
     assert_allclose(c.to_physical(np.log(0.25 / 0.75)), 3.0, rtol=1e-13)  # sqrt F0 = 0.5
 
 
-@pytest.mark.parametrize("c, x", [(NonNegative(), 0.0), (Interval(0, 1), 1.0), (Interval(0, 1), 0.0)])
+@pytest.mark.parametrize(
+    "c, x", [(NonNegative(), 0.0), (Interval(0, 1), 1.0), (Interval(0, 1), 0.0)]
+)
 def test_contains_is_the_open_range(c, x):
     assert not c.contains(np.array(x))
     assert c.admits(np.array(x))  # a model may be built at the end of the range

@@ -262,7 +262,6 @@ class MerlTable(eqx.Module):
         return _lookup(self.table, wi, wo)
 
 
-
 __all__ = [
     "MERL_CELLS",
     "MERL_INVALID",

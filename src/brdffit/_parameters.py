@@ -88,7 +88,9 @@ class Constraint:
         lo = self.lo if lo is None else max(float(lo), self.lo)
         hi = self.hi if hi is None else min(float(hi), self.hi)
         if not lo < hi:
-            raise ValueError(f"bounds ({lo}, {hi}) are empty or outside the range {self.describe()}")
+            raise ValueError(
+                f"bounds ({lo}, {hi}) are empty or outside the range {self.describe()}"
+            )
         if math.isinf(hi):
             return Above(lo) if lo > 0 or not isinstance(self, NonNegative) else self
         if math.isinf(lo):
@@ -206,7 +208,9 @@ class IorFromF0(Constraint):
         f0_lo = self.f0_lo if f0[0] is None else max(f0[0], self.f0_lo)
         f0_hi = self.f0_hi if f0[1] is None else min(f0[1], self.f0_hi)
         if not f0_lo < f0_hi:
-            raise ValueError(f"bounds ({lo}, {hi}) are empty or outside the range {self.describe()}")
+            raise ValueError(
+                f"bounds ({lo}, {hi}) are empty or outside the range {self.describe()}"
+            )
         return IorFromF0(f0_lo, f0_hi)
 
 

@@ -65,9 +65,7 @@ def model_class(name: str) -> type:
     if name not in _MODELS:
         close = difflib.get_close_matches(name, list(_MODELS), n=1)
         hint = f" Did you mean {close[0]!r}?" if close else ""
-        raise ValueError(
-            f"unknown model {name!r}; known: {', '.join(sorted(_MODELS))}.{hint}"
-        )
+        raise ValueError(f"unknown model {name!r}; known: {', '.join(sorted(_MODELS))}.{hint}")
     return _MODELS[name]
 
 

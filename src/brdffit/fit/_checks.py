@@ -75,8 +75,9 @@ def checks(layout, values: dict, stderr: dict, correlation, out: dict, data: dic
             label = _indexed(name, shape, int(k))
             bounded.add(label)
             warnings.append(
-                FitWarning("at-bound", f"{label} = {show(x[k])} is at an end of its range "
-                                       f"{c.describe()}")
+                FitWarning(
+                    "at-bound", f"{label} = {show(x[k])} is at an end of its range {c.describe()}"
+                )
             )
 
     # degeneracy: correlated pairs, and standard errors above their values
@@ -89,8 +90,11 @@ def checks(layout, values: dict, stderr: dict, correlation, out: dict, data: dic
     ]
     for i, j in pairs:
         warnings.append(
-            FitWarning("degenerate", f"{coords[i]} and {coords[j]} correlate at rho = "
-                                     f"{rho[i, j]:+.4f}: the data do not tell them apart")
+            FitWarning(
+                "degenerate",
+                f"{coords[i]} and {coords[j]} correlate at rho = "
+                f"{rho[i, j]:+.4f}: the data do not tell them apart",
+            )
         )
     for name, shape in zip(layout.names, layout.shapes, strict=True):
         x = np.atleast_1d(np.asarray(values[name], np.float64))
@@ -99,17 +103,23 @@ def checks(layout, values: dict, stderr: dict, correlation, out: dict, data: dic
             label = _indexed(name, shape, int(k))
             if label not in bounded:
                 warnings.append(
-                    FitWarning("degenerate", f"{label} = {show(x[k])} has a standard error of "
-                                             f"{show(e[k])}, larger than itself")
+                    FitWarning(
+                        "degenerate",
+                        f"{label} = {show(x[k])} has a standard error of "
+                        f"{show(e[k])}, larger than itself",
+                    )
                 )
 
     albedo = np.asarray(out["albedo"], np.float64)  # (V, C)
     worst = np.unravel_index(np.argmax(albedo), albedo.shape)
     if albedo[worst] > 1.0 + _ALBEDO_TOL:
         warnings.append(
-            FitWarning("energy", f"directional albedo {albedo[worst]:.4g} (channel {worst[1]}) "
-                                 f"at theta_o = {ALBEDO_ANGLES_DEG[worst[0]]:g} deg is above 1: "
-                                 "the fit reflects more light than it receives")
+            FitWarning(
+                "energy",
+                f"directional albedo {albedo[worst]:.4g} (channel {worst[1]}) "
+                f"at theta_o = {ALBEDO_ANGLES_DEG[worst[0]]:g} deg is above 1: "
+                "the fit reflects more light than it receives",
+            )
         )
 
     f, ref = np.asarray(out["f"], np.float64), np.asarray(data["values"], np.float64)
@@ -123,13 +133,19 @@ def checks(layout, values: dict, stderr: dict, correlation, out: dict, data: dic
         contrast_f = np.percentile(lum_f, 99.9) / med_f if med_f > 0 else 0.0
         if contrast_ref > _CONTRAST and (contrast_f - 1.0) < 0.1 * (contrast_ref - 1.0):
             warnings.append(
-                FitWarning("lobe-off", f"the data peak at {contrast_ref:.3g}x their median but "
-                                       f"the fit only at {contrast_f:.3g}x: its specular lobe is "
-                                       "switched off")
+                FitWarning(
+                    "lobe-off",
+                    f"the data peak at {contrast_ref:.3g}x their median but "
+                    f"the fit only at {contrast_f:.3g}x: its specular lobe is "
+                    "switched off",
+                )
             )
     if med > 0 and np.median(lum_f) < 0.5 * med:
         warnings.append(
-            FitWarning("dark", f"over most directions the fit is {np.median(lum_f) / med:.3g}x "
-                               "as bright as the data (the median of f over the samples)")
+            FitWarning(
+                "dark",
+                f"over most directions the fit is {np.median(lum_f) / med:.3g}x "
+                "as bright as the data (the median of f over the samples)",
+            )
         )
     return warnings

@@ -31,7 +31,6 @@ from dataclasses import dataclass
 import jax
 import jax.numpy as jnp
 import numpy as np
-import optimistix as optx
 
 from .._models import AbstractBRDF, with_values
 from .._parameters import show
@@ -43,8 +42,16 @@ from ._guess import grid_subset, pick_starts
 from ._layout import Layout
 from ._metrics import check_metric
 from ._result import FitResult
+from ._solve import (
+    PROGRAMS,
+    SolveConfig,
+    check_solver,
+    guess_fn,
+    result_message,
+    solve_fn,
+    to_host,
+)
 from ._uncertainty import correlation, covariances
-from ._solve import PROGRAMS, SolveConfig, check_solver, guess_fn, solve_fn, to_host
 
 _COVARIANCES = ("sandwich", "classic")
 #: The metric a fit minimises unless told otherwise.
@@ -387,14 +394,17 @@ def solve_problem(problem: Problem) -> tuple[dict, float]:
         guessed, seconds = guess(problem)
         y0s = start_points(problem, guessed)
         out, more = PROGRAMS.call(
-            ("solve", problem.config), solve_fn(problem.config), y0s, problem.template,
+            ("solve", problem.config),
+            solve_fn(problem.config),
+            y0s,
+            problem.template,
             problem.data,
         )
         return to_host(out), seconds + more
 
 
-def _message(result, converged: bool) -> str:
-    return "successful" if converged else (optx.RESULTS[result] or "failed")
+def _message(code, converged: bool) -> str:
+    return "successful" if converged else result_message(code)
 
 
 def make_result(problem: Problem, out: dict, seconds: float, compile_seconds: float):
@@ -417,9 +427,7 @@ def make_result(problem: Problem, out: dict, seconds: float, compile_seconds: fl
     converged = bool(out["converged"])
     message = _message(out["result"], converged)
     rho = correlation(cov_s)
-    warnings = checks(
-        layout, values, sandwich, rho, {**out, "message": message}, problem.data
-    )
+    warnings = checks(layout, values, sandwich, rho, {**out, "message": message}, problem.data)
     return FitResult(
         model=model,
         stderr=sandwich if problem.covariance == "sandwich" else classic,

@@ -104,5 +104,3 @@ class Layout:
             index.append(tuple(at + k for k in range(c)) if size > 1 else (at,) * c)
             at += size
         return tuple(index)
-
-

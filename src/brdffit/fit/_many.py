@@ -36,7 +36,9 @@ def _pad(data: dict, n: int) -> dict:
     return {
         "wi": np.concatenate([data["wi"], z]),
         "wo": np.concatenate([data["wo"], z]),
-        "values": np.concatenate([data["values"], np.zeros((data["values"].shape[0], k), dtype)], 1),
+        "values": np.concatenate(
+            [data["values"], np.zeros((data["values"].shape[0], k), dtype)], 1
+        ),
         "weight": np.concatenate([data["weight"], np.zeros(k, dtype)]),
     }
 
@@ -154,8 +156,6 @@ def _solve_batch(group) -> tuple[list[dict], float]:
         out, more = PROGRAMS.call(("batch", first.config), fn, y0s, templates, data)
         out = to_host(out)
     # np.asarray keeps 0-d arrays (not numpy scalars), which optimistix RESULTS can name
-    return [jax.tree_util.tree_map(lambda a, i=i: np.asarray(a[i]), out) for i in range(len(group))], (
-        seconds + more
-    )
-
-
+    return [
+        jax.tree_util.tree_map(lambda a, i=i: np.asarray(a[i]), out) for i in range(len(group))
+    ], (seconds + more)

@@ -31,6 +31,7 @@ import numpy as np
 import optimistix as optx
 
 from .._albedo import albedo
+from .._aot import cached_compile, fingerprint
 from ._checks import ALBEDO_ANGLES_DEG
 from ._guess import grid_search
 from ._layout import Layout
@@ -68,10 +69,11 @@ class SolveConfig:
 def make_solver(config: SolveConfig):
     """The optimistix solver of ``config``.
 
-    ``"levenberg-marquardt"`` is brdffit's (:class:`~brdffit.fit._solver.LevenbergMarquardt`);
-    ``"dogleg"`` is optimistix's own, with none of the Levenberg-Marquardt tuning, on an SVD of ``J`` (``lineax.SVD``: its pseudo-inverse
-    leaves a coordinate that the data do not determine, such as the ``kd`` of a dark
-    channel, where it is; ``lineax.QR`` returned NaN there).
+    ``"levenberg-marquardt"`` is brdffit's
+    (:class:`~brdffit.fit._solver.LevenbergMarquardt`); ``"dogleg"`` is optimistix's own,
+    with none of the Levenberg-Marquardt tuning, on an SVD of ``J`` (``lineax.SVD``: its
+    pseudo-inverse leaves a coordinate that the data do not determine, such as the ``kd``
+    of a dark channel, where it is; ``lineax.QR`` returned NaN there).
     """
     layout = config.layout
     if config.solver == "levenberg-marquardt":
@@ -144,8 +146,41 @@ def _summary(config, y, r, lin, template, data, result, steps, cost, costs) -> d
         "start_costs": costs * data["scale"] ** 2,
         "converged": result == optx.RESULTS.successful,
         "steps": steps,
-        "result": result,
+        "result": result_code(result),
     }
+
+
+#: optimistix results a fit can end with, by name; :func:`result_code` numbers them (an
+#: int crosses an exported program's boundary, an optimistix item does not).
+RESULT_NAMES = tuple(
+    n
+    for n in (
+        "successful",
+        "nonlinear_max_steps_reached",
+        "nonlinear_divergence",
+        "nonfinite",
+        "singular",
+        "breakdown",
+        "stagnation",
+    )
+    if hasattr(optx.RESULTS, n)
+)
+
+
+def result_code(result):
+    """The index in :data:`RESULT_NAMES` of an optimistix result (-1 if another)."""
+    code = jnp.asarray(-1)
+    for k, n in enumerate(RESULT_NAMES):
+        code = jnp.where(result == getattr(optx.RESULTS, n), k, code)
+    return code
+
+
+def result_message(code: int) -> str:
+    """optimistix's message for a :func:`result_code`."""
+    code = int(code)
+    if code < 0:
+        return "failed"
+    return optx.RESULTS[getattr(optx.RESULTS, RESULT_NAMES[code])] or RESULT_NAMES[code]
 
 
 def solve_fn(config: SolveConfig):
@@ -168,6 +203,9 @@ class Compiled:
     ``call(key, fn, *args)`` compiles ``jax.jit(fn)`` for these argument shapes on first
     use (``key`` names the static configuration that ``fn`` closes over) and returns
     ``(outputs, compile_seconds)``; the compile time is 0 when it was compiled before.
+    Compilation goes through :func:`brdffit._aot.cached_compile`: a fresh process loads
+    the traced program from disk instead of tracing optimistix again (where the CLI has
+    turned the cache on).
     """
 
     def __init__(self):
@@ -183,7 +221,7 @@ class Compiled:
             program = self._programs.get(full)
             if program is None:
                 t0 = time.perf_counter()
-                program = jax.jit(fn).lower(*args).compile()
+                program = cached_compile("fit", (repr(key), *_FINGERPRINTS), fn, *args)
                 seconds = time.perf_counter() - t0
                 self._programs[full] = program
         return program(*args), seconds
@@ -191,6 +229,9 @@ class Compiled:
     def __len__(self) -> int:
         return len(self._programs)
 
+
+#: The code a fit program is traced from, besides brdffit's own (which _aot hashes).
+_FINGERPRINTS = tuple(fingerprint(p) for p in ("optimistix", "lineax", "equinox"))
 
 #: The process-wide cache of compiled fit programs.
 PROGRAMS = Compiled()

@@ -219,8 +219,7 @@ class NormalDescent(optx.AbstractDescent):
         tiny = self.norm(jnp.abs(delta) / tolerance) < 1
         zero = state.exhausted | tiny | jnp.invert(ok)
         delta = jnp.where(zero | jnp.invert(finite), 0.0, delta)
-        result = optx.RESULTS.where(finite | zero, optx.RESULTS.successful,
-                                    optx.RESULTS.singular)
+        result = optx.RESULTS.where(finite | zero, optx.RESULTS.successful, optx.RESULTS.singular)
         return delta, result
 
     @staticmethod
