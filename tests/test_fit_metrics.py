@@ -68,3 +68,12 @@ def test_metrics_finite_gradient_at_zero_and_negative(metric):
 def test_signed_cbrt_gradient_finite_at_zero():
     g = jax.grad(signed_cbrt)(0.0)
     assert np.isfinite(float(g)) and float(g) > 0
+
+
+def test_lightness_is_the_cube_root_of_the_radiance():
+    f, ref, cos = np.array([[0.8], [27.0]]), np.array([[0.1], [8.0]]), np.array([0.125, 1.0])
+    want = np.array([[np.cbrt(0.1) - np.cbrt(0.0125)], [3.0 - 2.0]])  # f cos = 0.1, 27
+    assert_allclose(residual("lightness", f, ref, cos), want, rtol=1e-12)
+    # a scale of the radiance (an exposure) scales every residual alike
+    r1 = np.asarray(residual("lightness", 8.0 * f, 8.0 * ref, cos))
+    assert_allclose(r1, 2.0 * want, rtol=1e-12)

@@ -12,7 +12,8 @@ Nothing here knows a model: everything comes from the declarations.
    and per channel the ``x`` follow from a non-negative least-squares solve (exact,
    over every subset of active parameters). Its weights linearise the fit's metric
    around the data (``cos theta_i`` for ``cosine-weighted``,
-   ``cos_i/(1 + f cos_i)`` for ``log``, ``f^{-2/3}/3`` for ``cube-root``), so the
+   ``cos_i/(1 + f cos_i)`` for ``log``, ``f^{-2/3}/3`` for ``cube-root``, the same of
+   ``f cos_i`` for ``lightness``), so the
    guess minimises nearly what the fit will.
 3. **Score.** Each grid point's residual sum of squares in the fit's metric.
 4. **Starts.** The best grid point for each value of the first gridded parameter (a
@@ -62,9 +63,11 @@ def _metric_weight(metric: str, values, cos_i, weight):
         return w * cos_i
     if metric == "log":
         return w * cos_i / (1.0 + jnp.maximum(values * cos_i, 0.0))
-    if metric == "cube-root":
-        floor = 1e-3 * jnp.maximum(jnp.mean(jnp.abs(values)), jnp.finfo(values.dtype).tiny)
-        return w * jnp.maximum(jnp.abs(values), floor) ** (-2.0 / 3.0) / 3.0
+    if metric in ("cube-root", "lightness"):
+        x = values * cos_i if metric == "lightness" else values
+        floor = 1e-3 * jnp.maximum(jnp.mean(jnp.abs(x)), jnp.finfo(values.dtype).tiny)
+        scale = cos_i if metric == "lightness" else 1.0
+        return w * scale * jnp.maximum(jnp.abs(x), floor) ** (-2.0 / 3.0) / 3.0
     raise ValueError(metric)
 
 

@@ -9,7 +9,14 @@ the sum of their squares. ``cos_i = cos theta_i`` (local frame). ``f`` and
 ``"cosine-weighted"`` ``(f - f_ref) cos_i``  (Ngan et al. 2005, as in bbm)
 ``"log"``             ``log(1 + f cos_i) - log(1 + f_ref cos_i)``  (Löw et al. 2012)
 ``"cube-root"``       ``cbrt(f) - cbrt(f_ref)``, sign-preserving  (sr^-1/3)
+``"lightness"``       ``cbrt(f cos_i) - cbrt(f_ref cos_i)``, sign-preserving  (sr^-1/3)
 ====================  ==============================================================
+
+``lightness`` compares the cube roots of the reflected radiance under unit irradiance,
+``f cos_i``: CIELAB's lightness is ``L* = 116 (Y/Y_n)^{1/3} - 16`` (above ``Y/Y_n =
+0.009``), so its residual is proportional to the ``L*`` error of a rendering at any
+exposure (a cube root turns a scale into a constant factor), and each channel's to its
+share of the colour error.
 
 The optional per-sample weights multiply the residual (so the squared error is
 weighted by ``w^2``). Measured tables hold small negative values (noise around 0):
@@ -26,7 +33,7 @@ from jax.typing import ArrayLike
 
 from .._safe import eps, float_dtype
 
-METRICS = ("l2", "cosine-weighted", "log", "cube-root")
+METRICS = ("l2", "cosine-weighted", "log", "cube-root", "lightness")
 
 #: Units of each metric's residual, for reports.
 UNITS = {
@@ -34,6 +41,7 @@ UNITS = {
     "cosine-weighted": "sr^-1",
     "log": "log units",
     "cube-root": "sr^-1/3",
+    "lightness": "sr^-1/3",
 }
 
 
@@ -72,6 +80,8 @@ def _transform(metric: str, f: Array, cos_i: Array) -> Array:
         return jnp.where(ok, jnp.log1p(jnp.where(ok, a, 0.0)), -jnp.inf)
     if metric == "cube-root":
         return signed_cbrt(f)
+    if metric == "lightness":
+        return signed_cbrt(f * cos_i)
     raise ValueError(check_metric(metric))
 
 
