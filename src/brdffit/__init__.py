@@ -7,6 +7,7 @@ modules. Conventions (local frame, normal ``+z``, ``wi`` toward the light,
 """
 
 from . import merl as merl  # the MERL grid: shape, scale, cell index mappings
+from ._albedo import albedo as albedo
 from ._frame import (
     cos_theta as cos_theta,
     dir_to_spherical as dir_to_spherical,

@@ -9,7 +9,7 @@ narrow in ``h`` around the normal, and the rule below puts its nodes there. ``th
 is sampled on the square-root scale of the MERL grid (``theta_h = u^2 pi/2`` at the
 midpoints ``u`` of ``n`` equal steps), ``phi_h`` at ``2n`` midpoints; ``dw_i = 4 (wo.h)
 dw_h`` is the Jacobian of reflection about ``h``. The nodes near the horizon of ``wi``
-straddle it, which bounds the accuracy: with ``n = 64``, about 2e-4 of the albedo for
+straddle it, which bounds the accuracy: with ``n = 64``, about 3e-4 of the albedo for
 a Lambertian surface and for Beckmann lobes down to roughness 0.005 (``tests/test_albedo.py``).
 
 By reciprocity the same function gives the albedo for a fixed ``wi`` (swap the roles).
