@@ -148,3 +148,16 @@ def test_a_narrow_lobe_on_a_bright_base_is_found_from_the_default_starts():
     assert_allclose(res.params["m"], 0.006, rtol=0.05)
     assert_allclose(res.params["ks"], 0.03, rtol=0.1)
     assert "lobe-off" not in codes(res)
+
+
+def test_energy_conserve_holds_the_albedo_at_one():
+    bright = bf.CookTorrance(kd=0.9, ks=1.2, m=0.4, eta=3.0)  # albedo near 1.9 at normal
+    table = measure(bright)
+    res = bf.fit(table, multistart=1, energy="conserve")
+    assert res.converged, res.message
+    a = np.asarray(bf.albedo(res.model, np.radians([0.0, 40.0, 70.0, 85.0]), n=128))
+    assert a.max() <= 1.0 + 2e-3  # the finer rule: within the quadrature's error of 1
+    assert a.max() > 0.97  # and not far below: the data want more
+    assert "energy" not in codes(res)
+    free = bf.fit(table, multistart=1)
+    assert free.cost < res.cost  # the constraint binds

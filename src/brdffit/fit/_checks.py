@@ -16,13 +16,14 @@ Each check that fails adds a :class:`~brdffit.fit._result.FitWarning` to
     the directional albedo exceeds 1 (by more than the quadrature's 2e-3) at one of the
     view angles 0, 30, 60, 75 and 85 degrees (:func:`brdffit.albedo`).
 ``lobe-off``
-    the data hold a highlight (their 99.9th percentile is more than 3x their median) that
-    the fit does not (its own contrast at the same samples is below a tenth of the
-    data's): a specular lobe switched off.
+    the data hold a highlight (their 99.9th percentile over the samples is more than 3x
+    their median) and the fit hardly any: its own peak above its median, at the same
+    samples, is below 1 % of the data's. A specular lobe switched off.
 ``dark``
     over most directions the fit is less than half as bright as the data: the median of
-    ``f`` over the samples (which the peak does not move), fit against data. This is a
-    plastic fitted black, its light all in a pin-point highlight.
+    ``f`` weighted by the samples' measure (``weight^2``; the peak does not move it),
+    fit against data. This is a plastic fitted black, its light all in a pin-point
+    highlight.
 """
 
 from __future__ import annotations
@@ -50,6 +51,12 @@ def _at_bound(constraint, x: np.ndarray) -> np.ndarray:
     # (a red kd of 4e-19 beside green and blue of 3e-3), or within 1e-12 absolutely
     gap = x - lo
     return gap <= max(1e-6 * float(np.max(np.abs(gap))), 1e-12 * max(1.0, abs(lo)))
+
+
+def _weighted_median(x: np.ndarray, w: np.ndarray) -> float:
+    order = np.argsort(x)
+    cum = np.cumsum(w[order])
+    return float(x[order][np.searchsorted(cum, 0.5 * cum[-1])])
 
 
 def _indexed(name: str, shape, k: int) -> str:
@@ -131,7 +138,7 @@ def checks(layout, values: dict, stderr: dict, correlation, out: dict, data: dic
         contrast_ref = np.percentile(lum_ref, 99.9) / med
         med_f = np.median(lum_f)
         contrast_f = np.percentile(lum_f, 99.9) / med_f if med_f > 0 else 0.0
-        if contrast_ref > _CONTRAST and (contrast_f - 1.0) < 0.1 * (contrast_ref - 1.0):
+        if contrast_ref > _CONTRAST and (contrast_f - 1.0) < 0.01 * (contrast_ref - 1.0):
             warnings.append(
                 FitWarning(
                     "lobe-off",

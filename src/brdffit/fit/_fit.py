@@ -158,6 +158,7 @@ def prepare(
     max_steps=256,
     max_theta=80.0,
     covariance="sandwich",
+    energy="free",
     model_options=None,
 ) -> Problem:
     """Validate the arguments of :func:`fit` and cut the table to the fit domain."""
@@ -171,6 +172,8 @@ def prepare(
         raise ValueError(f"`fit(samples)` must be a brdffit.Samples, got {type(samples).__name__}.")
     if int(multistart) < 1:
         raise ValueError(f"`fit(multistart=...)` must be >= 1, got {multistart!r}.")
+    if energy not in ("free", "conserve"):
+        raise ValueError(f"`fit(energy=...)` must be 'free' or 'conserve', got {energy!r}.")
     if int(max_steps) < 1:
         raise ValueError(f"`fit(max_steps=...)` must be >= 1, got {max_steps!r}.")
     if not 0.0 < float(max_theta) <= 90.0:
@@ -273,7 +276,7 @@ def prepare(
                 f"range {constraints[n].describe()} that a fit moves in"
             )
     rtol, atol = _tolerances(dtype)
-    config = SolveConfig(layout, metric, solver, int(max_steps), rtol, atol)
+    config = SolveConfig(layout, metric, solver, int(max_steps), rtol, atol, energy=energy)
     return Problem(
         config=config,
         template=template,
@@ -471,6 +474,7 @@ def fit(
     max_steps: int = 256,
     max_theta: float = 80.0,
     covariance: str = "sandwich",
+    energy: str = "free",
     throw: bool = False,
     model_options: dict | None = None,
 ) -> FitResult:
@@ -496,6 +500,9 @@ def fit(
         max_steps: optimistix step limit.
         max_theta: fit only samples with ``theta_i, theta_o <= max_theta`` degrees.
         covariance: ``"sandwich"`` (HC0, default) or ``"classic"`` for ``.stderr``.
+        energy: ``"free"`` (default) or ``"conserve"``: hold the directional albedo at or
+            below 1 (a physically valid material; see
+            :func:`~brdffit.fit._residual.residual_fn`).
         throw: raise ``RuntimeError`` when the fit does not converge.
         model_options: static options of a model given by name or class, e.g.
             ``{"fresnel": "schlick"}``.
@@ -520,6 +527,7 @@ def fit(
         max_steps=max_steps,
         max_theta=max_theta,
         covariance=covariance,
+        energy=energy,
         model_options=model_options,
     )
     t0 = time.perf_counter()

@@ -22,6 +22,7 @@ import functools
 import jax
 import jax.numpy as jnp
 
+from .._albedo import albedo
 from ._layout import Layout
 from ._metrics import residual, transform_data
 from ._solver import indicators
@@ -32,14 +33,37 @@ def model_values(model, data):
     return model(data["wi"], data["wo"]).T
 
 
-def residual_fn(layout: Layout, metric: str):
-    """``fn(v, (template, data))``: the flat scaled residuals (see the module docstring)."""
+#: ``fit(energy="conserve")``: view angles (degrees) at which the albedo is held at 1,
+#: the quadrature's size there, and the weight of a penalty row against the data's.
+ENERGY_ANGLES_DEG = (0.0, 40.0, 70.0, 85.0)
+_ENERGY_RULE = 24
+_ENERGY_WEIGHT = 1e3
+
+
+def residual_fn(layout: Layout, metric: str, energy: str = "free"):
+    """``fn(v, (template, data))``: the flat scaled residuals (see the module docstring).
+
+    With ``energy="conserve"`` each channel's residuals end in one row per angle of
+    :data:`ENERGY_ANGLES_DEG`: ``1e3 sqrt(n) max(0, a - 1)`` for the directional albedo
+    ``a`` there (:func:`brdffit.albedo`), zero while the albedo is at most 1. Against
+    data residuals of RMS 1 this holds the albedo within about 1e-5 of 1 where the data
+    would take it above. A channel's albedo depends on that channel's parameters only,
+    so the rows keep the channels independent.
+    """
 
     def channels(v, args):
         template, data = args
-        f = model_values(layout.model(v, template), data)
+        model = layout.model(v, template)
+        f = model_values(model, data)
         r = residual(metric, f, data["values"], data["wi"][:, 2], data["weight"], channel_axis=0)
-        return r / data["scale"]
+        r = r / data["scale"]
+        if energy == "conserve":
+            angles = jnp.deg2rad(jnp.asarray(ENERGY_ANGLES_DEG, r.dtype))
+            a = albedo(model, angles, n=_ENERGY_RULE).T  # (C, V)
+            weight = _ENERGY_WEIGHT * jnp.sqrt(jnp.sum(data["weight"] > 0).astype(r.dtype))
+            excess = jnp.broadcast_to(jnp.maximum(a - 1.0, 0.0), (r.shape[0], a.shape[1]))
+            r = jnp.concatenate([r, weight * excess], axis=1)
+        return r
 
     if not layout.independent:
         return lambda v, args: channels(v, args).reshape(-1)

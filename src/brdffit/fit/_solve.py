@@ -64,6 +64,7 @@ class SolveConfig:
     rtol: float
     atol: float
     explore_steps: int = 8
+    energy: str = "free"
 
 
 def make_solver(config: SolveConfig):
@@ -89,7 +90,7 @@ def _cost(fn, y, args):
 
 def _solve(config: SolveConfig, y0s, template, data) -> dict:
     """Explore, finish and summarise (see the module docstring); ``y0s`` is ``(S, p)``."""
-    fn = residual_fn(config.layout, config.metric)
+    fn = residual_fn(config.layout, config.metric, config.energy)
     solver = make_solver(config)
     args = (template, data)
 
@@ -126,7 +127,7 @@ def _summary(config, y, r, lin, template, data, result, steps, cost, costs) -> d
     used = data["weight"] > 0
     count = jnp.maximum(jnp.sum(used), 1)
     rmse = jnp.sqrt(jnp.sum(jnp.where(used, (f - data["values"]) ** 2, 0.0), 1) / count)
-    rr = r.reshape(f.shape)
+    rr = r.reshape(f.shape[0], -1)[:, : f.shape[1]]  # the data's rows (no energy rows)
     rmse_metric = jnp.sqrt(jnp.sum(rr * rr, 1) / count) * data["scale"]
     angles = jnp.deg2rad(jnp.asarray(ALBEDO_ANGLES_DEG, f.dtype))
     return {
@@ -138,7 +139,7 @@ def _summary(config, y, r, lin, template, data, result, steps, cost, costs) -> d
         "jtj": jtj,
         "meat": meat,
         "transform": jax.jacfwd(layout.flat_physical)(y),
-        "rss": jnp.sum(r * r),
+        "rss": jnp.sum(rr * rr),
         "n_res": jnp.sum(data["weight"] > 0) * data["values"].shape[0],
         "rmse": rmse,
         "rmse_metric": rmse_metric,
