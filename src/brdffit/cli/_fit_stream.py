@@ -18,6 +18,7 @@ import hashlib
 import logging
 import math
 import os
+import queue
 import signal
 import sys
 import threading
@@ -167,18 +168,40 @@ class _Interrupt:
             raise KeyboardInterrupt
 
 
-def _start(fn, *args) -> Future:
-    """Run ``fn(*args)`` in a daemon thread (an abandoned table must not hold the exit)."""
-    fut: Future = Future()
+class _Workers:
+    """``n`` daemon threads that run ``fn`` on what they are given, one call at a time.
 
-    def work():
-        try:
-            fut.set_result(fn(*args))
-        except BaseException as err:  # noqa: BLE001 - handed to the main thread
-            fut.set_exception(err)
+    Daemon threads, so that an abandoned table does not hold the exit; the same threads
+    for the whole run, so that each keeps one allocator arena (a new thread per table
+    left each table's freed memory in another arena, and the peak grew with the count).
+    """
 
-    threading.Thread(target=work, daemon=True, name="brdffit-fit").start()
-    return fut
+    def __init__(self, n: int, fn):
+        self.fn = fn
+        self.queue: queue.SimpleQueue = queue.SimpleQueue()
+        self.threads = [
+            threading.Thread(target=self._loop, daemon=True, name=f"brdffit-fit-{k}")
+            for k in range(n)
+        ]
+        for t in self.threads:
+            t.start()
+
+    def submit(self, *args) -> Future:
+        fut: Future = Future()
+        self.queue.put((fut, args))
+        return fut
+
+    def _loop(self) -> None:
+        while (item := self.queue.get()) is not None:
+            fut, args = item
+            try:
+                fut.set_result(self.fn(*args))
+            except BaseException as err:  # noqa: BLE001 - handed to the main thread
+                fut.set_exception(err)
+
+    def close(self) -> None:
+        for _ in self.threads:
+            self.queue.put(None)
 
 
 class Run:
@@ -236,11 +259,12 @@ class Run:
         in_main = threading.current_thread() is threading.main_thread()
         old_handler = signal.signal(signal.SIGINT, stop) if in_main else None
         inflight: dict[Future, int] = {}
+        workers = _Workers(min(self.jobs, max(len(todo), 1)), _fit_one)
         try:
             while todo or inflight:
                 while todo and len(inflight) < self.jobs and not stop.count:
                     i = todo.popleft()
-                    fut = _start(_fit_one, self.outcomes[i], self.settings, digests.get(i))
+                    fut = workers.submit(self.outcomes[i], self.settings, digests.get(i))
                     inflight[fut] = i
                 if not inflight:
                     break
@@ -253,6 +277,7 @@ class Run:
             for i in inflight.values():
                 self.outcomes[i].status = "abandoned"
         finally:
+            workers.close()
             if in_main:
                 signal.signal(signal.SIGINT, old_handler)
             self.bar.close()
@@ -260,7 +285,6 @@ class Run:
 
     def _finish(self, outcome: Outcome) -> None:
         """Write one table's JSON, print its result and rewrite the summary."""
-        self.outcomes[outcome.index] = outcome
         out = self.outputs.json[outcome.index]
         if outcome.status == "fitted":
             try:
@@ -268,6 +292,8 @@ class Run:
             except OSError as err:
                 outcome.status = "failed"
                 outcome.error = f"cannot write {out} ({err.strerror or err})"
+        # recorded only once written: a Ctrl-C during the write leaves the table not done
+        self.outcomes[outcome.index] = outcome
         if outcome.status == "fitted":
             res = outcome.result
             lines = [f"{outcome.path}  ->  {out}"]
@@ -287,7 +313,13 @@ class Run:
         if self.outputs.summary is None:
             return
         rows = [
-            _summary_csv.row_of(o.path, self.outputs.json[o.index], o.status, o.result, o.error)
+            _summary_csv.row_of(
+                o.path,
+                "" if o.status == "failed" else self.outputs.json[o.index],
+                o.status,
+                o.result,
+                o.error,
+            )
             for o in self.outcomes
             if o.status in ("fitted", "resumed", "failed")
         ]
