@@ -14,21 +14,22 @@ folder; ``--from-raw FILE`` rewrites the report from them without fitting again)
 - Per count: the parameters ± sandwich standard errors (seed 0); the solve's wall and
   CPU time (``FitResult.seconds``, and ``time.process_time`` around the call: up to 1e5
   cells after a warm-up fit of the same shape, above that including compilation when
-  the compile column is not 0); ``z``, the largest over the parameters of
-  ``|p(n) - p(all)| / (stderr(n) sqrt(1 - n/N))``, the distance of the all-cells fit
-  in standard errors of the difference of a subsample of ``n`` of the ``N`` domain
-  cells (seed 0); ``spread``, the largest over the parameters of the standard
-  deviation over the 4 seeds divided by the mean reported stderr (1 if the stderr
-  is the subsample's scatter); ``rel``, the largest relative parameter change from
-  the all-cells fit; and the ΔE00 of the rendered fit against the rendered table
-  (``brdffit.fidelity`` on ``brdffit.default_scene()``: mean and 95th percentile over
-  lit pixels, seed 0).
+  the compile column is not 0); ``z``, the largest over the seeds and parameters of
+  ``|p(n) - p(all)| / (s(n) sqrt(1 - n/N))``, the distance of the all-cells fit in
+  standard errors of the difference of a subsample of ``n`` of the ``N`` domain cells,
+  with ``s`` the larger of the reported stderr and the measured scatter over the 4
+  seeds (the parameter named is where the largest ``z`` is); ``spread``, the largest
+  over the parameters of that scatter (standard deviation over the seeds) divided by
+  the mean reported stderr (1 if the stderr were the subsample's scatter); ``rel``, the
+  largest relative change from the all-cells fit over the seeds and parameters; the
+  ΔE00 of the rendered fit against the rendered table (``brdffit.fidelity`` on
+  ``brdffit.default_scene()``: mean and 95th percentile over lit pixels, seed 0) and
+  the largest deviation of either from the all-cells fit's over the 4 seeds.
 - The rule for ``brdffit fit``'s default ``--samples``: the smallest count at which,
-  for every table whose fits converge, at that count and every larger one, every
-  parameter lies within 3 standard errors of the all-cells value (``z <= 3``, the
-  stderr taken as the larger of the reported one and the measured seed scatter) and
-  the mean ΔE00 is within 0.1 (a tenth of a just-noticeable difference) and the p95
-  within 0.2 of the all-cells fit's.
+  for every table whose fits converge, at that count and every larger one and for
+  every seed, every parameter lies within 3 standard errors of the all-cells value
+  (``z <= 3``) and the mean ΔE00 is within 0.1 (a tenth of a just-noticeable
+  difference) and the p95 within 0.2 of the all-cells fit's.
 """
 
 from __future__ import annotations
@@ -106,15 +107,13 @@ def measure(paths: dict, counts) -> dict:
         for n in counts:
             for seed in SEEDS if n is not None else (0,):
                 row = fit_at(samples, n, seed)
-                model = row.pop("model")
-                if seed == 0:
-                    fid = brdffit.fidelity(table, model, scene=scene)
-                    row.update(de=float(fid.delta_e_mean), p95=float(fid.delta_e_p95))
+                fid = brdffit.fidelity(table, row.pop("model"), scene=scene)
+                row.update(de=float(fid.delta_e_mean), p95=float(fid.delta_e_p95))
                 raw[m]["fits"].append(row)
                 print(
                     f"{m} n={row['n']} seed {seed} solve {row['seconds']:.2f} s cpu "
                     f"{row['cpu']:.2f} s conv {row['converged']} "
-                    + (f"dE {row['de']:.3f} {row['p95']:.3f}" if seed == 0 else ""),
+                    f"dE {row['de']:.3f} {row['p95']:.3f}",
                     file=sys.stderr,
                 )
         del samples, table
@@ -132,32 +131,34 @@ def analyse(raw: dict) -> tuple[dict, int | None, list[str]]:
         for n in sorted({f["n"] for f in fits}):
             group = [f for f in fits if f["n"] == n]
             first = next(f for f in group if f["seed"] == 0)
-            p, e = np.asarray(first["params"]), np.asarray(first["stderr"])
-            spread = np.ones_like(p)
-            scatter = np.zeros_like(p)
+            stack = np.asarray([f["params"] for f in group])
+            errs = np.asarray([f["stderr"] for f in group])
+            spread = np.ones(stack.shape[1])
+            scatter = np.zeros(stack.shape[1])
             if len(group) > 1:
-                stack = np.asarray([f["params"] for f in group])
                 scatter = stack.std(axis=0, ddof=1)
-                mean_err = np.asarray([f["stderr"] for f in group]).mean(axis=0)
-                spread = scatter / np.maximum(mean_err, 1e-300)
+                spread = scatter / np.maximum(errs.mean(axis=0), 1e-300)
             fpc = np.sqrt(max(1.0 - n / top["in_domain"], 0.0))
-            sigma = np.maximum(e, scatter) * fpc
-            z = np.abs(p - p_all) / np.maximum(sigma, 1e-300) if n < top["in_domain"] else 0 * p
-            rel = np.abs(p - p_all) / np.maximum(np.abs(p_all), 1e-300)
+            sigma = np.maximum(errs, scatter) * fpc  # per seed and parameter
+            z = np.abs(stack - p_all) / np.maximum(sigma, 1e-300)
+            if n == top["in_domain"]:
+                z = 0 * z
+            rel = np.abs(stack - p_all) / np.maximum(np.abs(p_all), 1e-300)
+            de_dev = max(abs(f["de"] - top["de"]) for f in group)
+            p95_dev = max(abs(f["p95"] - top["p95"]) for f in group)
+            worst = np.unravel_index(int(np.argmax(z)), z.shape)
             out.append(
                 dict(
                     first,
                     z=float(z.max()),
+                    worst=first["names"][worst[1]],
                     spread=float(spread.max()),
                     rel=float(rel.max()),
-                    worst=first["names"][int(np.argmax(z))],
+                    de_dev=de_dev,
+                    p95_dev=p95_dev,
                     converged_all=all(f["converged"] for f in group),
-                    ok=bool(
-                        z.max() <= Z_MAX
-                        and abs(first["de"] - top["de"]) <= DE_MEAN_TOL
-                        and abs(first["p95"] - top["p95"]) <= DE_P95_TOL
-                    ),
-                )  # fmt: skip
+                    ok=bool(z.max() <= Z_MAX and de_dev <= DE_MEAN_TOL and p95_dev <= DE_P95_TOL),
+                )
             )
         table_rows[m] = out
         if not all(r["converged_all"] for r in out):
@@ -206,8 +207,8 @@ def report(raw: dict, meta: dict, quick: bool) -> str:
             ),  # fmt: skip
             "",
             "| cells | solve s | CPU s | compile s | iter. | conv. (4 seeds) | z | spread | rel "
-            "| ΔE00 mean | ΔE00 p95 | parameters ± stderr (seed 0) |",
-            "|---|---|---|---|---|---|---|---|---|---|---|---|",
+            "| ΔE00 mean | ΔE00 p95 | max dev. mean, p95 | parameters ± stderr (seed 0) |",
+            "|---|---|---|---|---|---|---|---|---|---|---|---|---|",
         ]
         for r in rs:
             cells = []
@@ -217,7 +218,8 @@ def report(raw: dict, meta: dict, quick: bool) -> str:
             lines.append(
                 f"| {r['n']:,} | {r['seconds']:.3f} | {r['cpu']:.3f} | {r['compile']:.1f} | "
                 f"{r['iterations']} | {conv} | {r['z']:.2f} ({r['worst']}) | {r['spread']:.2f} | "
-                f"{r['rel']:.2%} | {r['de']:.3f} | {r['p95']:.3f} | {'; '.join(cells)} |"
+                f"{r['rel']:.2%} | {r['de']:.3f} | {r['p95']:.3f} | {r['de_dev']:.3f}, "
+                f"{r['p95_dev']:.3f} | {'; '.join(cells)} |"
             )
         lines.append("")
     shown = "none below every cell" if choice is None else f"{choice:,}"

@@ -13,7 +13,8 @@ Run: ``.venv/bin/python benchmarks/fit_scale.py [--quick]``; writes
   down; such a run is reported as killed, with the memory it had reached.
 - "before" is a temporary ``git worktree`` of ``--before`` (default: the commit this
   work started from), which loads every table whole and fits them all in one batch;
-  "after" is this work tree: by default ``--samples`` cells of each table (the CLI's
+  "after" is a temporary worktree of ``--after`` (default ``HEAD``, not the moving
+  work tree, which others edit meanwhile): by default ``--samples`` cells of each table (the CLI's
   default), and with ``--all-samples`` every cell, one table at a time.
 - Every variant first fits one table to fill its own persistent compilation cache, so
   the runs measured load their compiled programs instead of compiling. The time per
@@ -87,6 +88,11 @@ def run_child(tree: str, args: list[str], cache: str, limit_kib: int, log: str) 
     )  # fmt: skip
 
 
+def _rev(ref: str) -> str:
+    out = subprocess.run(["git", "-C", ROOT, "rev-parse", "--short", ref], capture_output=True)
+    return out.stdout.decode().strip() or ref
+
+
 def _args(tables: list[str], out: str, extra: list[str]) -> list[str]:
     return ["fit", *tables, "--out-dir", out, "--no-progress", *extra]
 
@@ -94,6 +100,7 @@ def _args(tables: list[str], out: str, extra: list[str]) -> list[str]:
 def main() -> int:
     ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     ap.add_argument("--before", default=BEFORE, help="git ref of the 'before' code")
+    ap.add_argument("--after", default="HEAD", help="git ref of the 'after' code")
     ap.add_argument("--quick", action="store_true", help="after only, no --all-samples runs")
     ap.add_argument("--tool", default=TOOL, help="merl_from_nbrdf.py")
     ap.add_argument("--tables", default=None, help="folder of the 12 tables already written")
@@ -107,18 +114,22 @@ def main() -> int:
         os.makedirs(folder)
         subprocess.run([sys.executable, opts.tool, folder, *MATERIALS], check=True)
     tables = [os.path.join(folder, f"{m}.binary") for m in MATERIALS]
-    before_tree = os.path.join(scratch, "before")
-    variants = [("after", ROOT, [], (1, 3, 12))]
-    if not opts.quick:
+    trees = {}
+    for name, ref in (("after", opts.after), ("before", opts.before)):
+        if name == "before" and opts.quick:
+            continue
+        trees[name] = os.path.join(scratch, name)
         subprocess.run(
-            ["git", "-C", ROOT, "worktree", "add", "--detach", before_tree, opts.before],
+            ["git", "-C", ROOT, "worktree", "add", "--detach", trees[name], ref],
             check=True, capture_output=True,
         )  # fmt: skip
+    variants = [("after", trees["after"], [], (1, 3, 12))]
+    if not opts.quick:
         variants = [
-            ("before", before_tree, [], (1, 3, 12)),
-            ("after", ROOT, [], (1, 3, 12)),
-            ("after, --jobs 2", ROOT, ["--jobs", "2"], (1, 12)),
-            ("after, --all-samples", ROOT, ["--all-samples"], (1, 3, 12)),
+            ("before", trees["before"], [], (1, 3, 12)),
+            ("after", trees["after"], [], (1, 3, 12)),
+            ("after, --jobs 2", trees["after"], ["--jobs", "2"], (1, 12)),
+            ("after, --all-samples", trees["after"], ["--all-samples"], (1, 3, 12)),
         ]
     results = []
     try:
@@ -138,8 +149,8 @@ def main() -> int:
                 print(f"{name} x{k}: {r}", file=sys.stderr)
                 shutil.rmtree(out, ignore_errors=True)
     finally:
-        if not opts.quick:
-            subprocess.run(["git", "-C", ROOT, "worktree", "remove", "--force", before_tree])
+        for tree in trees.values():
+            subprocess.run(["git", "-C", ROOT, "worktree", "remove", "--force", tree])
     load_end = os.getloadavg()
 
     lines = [
@@ -151,7 +162,8 @@ def main() -> int:
         "",
         f"Machine: `os.cpu_count()` = {os.cpu_count()}, one XLA thread per fit (the CLI's "
         f"default), load average at the end {load_end[0]:.2f}, {load_end[1]:.2f}, "
-        f"{load_end[2]:.2f} (shared machine: compare CPU times). 'before' = `{opts.before}`.",
+        f"{load_end[2]:.2f} (shared machine: compare CPU times). 'before' = `{opts.before}`, "
+        f"'after' = `{_rev(opts.after)}`.",
         "",
         "| variant | tables | peak RSS (MiB) | wall s | CPU s | exit | load at start |",
         "|---|---|---|---|---|---|---|",

@@ -221,6 +221,8 @@ def test_not_converged_exits_3_always_and_is_listed(tables, tmp_path, capsys):
     assert d["converged"] is False  # written all the same: the best found
     assert [r["converged"] for r in _rows(out_dir / "summary.csv")] == ["False", "False"]
     assert _fit(*args, "--require-converged") == 3  # still accepted, no other effect
+    # bad input outranks a fit that did not converge
+    assert _fit(*args, tmp_path / "missing.csv") == 1
 
 
 def test_warnings_print_one_line_each_and_strict_exits_3(tables, tmp_path, monkeypatch, capsys):
@@ -312,6 +314,38 @@ def test_second_ctrl_c_abandons_the_table_in_progress(tables, tmp_path, monkeypa
     err = capsys.readouterr().err
     assert not list(out_dir.glob("*.json"))
     assert "done: none" in err and f"not done: {tables[0]}, {tables[1]}" in err
+
+
+_ABANDON = """
+import os, signal, sys, threading, time
+import brdffit
+from brdffit.cli import main
+real = brdffit.fit
+def interrupt():
+    for _ in range(2):
+        time.sleep(1.0)
+        os.kill(os.getpid(), signal.SIGINT)
+def fit(*a, **k):  # two Ctrl-C while the real solve compiles and runs
+    threading.Thread(target=interrupt, daemon=True).start()
+    return real(*a, **k)
+brdffit.fit = fit
+sys.exit(main(sys.argv[1:]))
+"""
+
+
+def test_abandoning_a_running_solve_exits_130_not_abort(merl_tables, tmp_path):
+    # regression: the process aborted (134) when Python finalized while XLA still ran
+    # in the abandoned table's thread
+    import subprocess
+    import sys
+
+    cmd = [sys.executable, "-c", _ABANDON, "fit", merl_tables[0], "--samples", "20000",
+           "--out-dir", str(tmp_path / "fits")]  # fmt: skip
+    env = {**os.environ, "BRDFFIT_CACHE_DIR": "off"}  # so that the solve compiles, slowly
+    proc = subprocess.run(cmd, capture_output=True, text=True, env=env, timeout=300)
+    assert proc.returncode == 130, proc.stderr[-2000:]
+    assert f"not done: {merl_tables[0]}" in proc.stderr
+    assert "terminate called" not in proc.stderr
 
 
 # -- options checked before any table is read ------------------------------------------------

@@ -14,6 +14,7 @@
 
 from __future__ import annotations
 
+import atexit
 import hashlib
 import logging
 import math
@@ -204,6 +205,20 @@ class _Workers:
             self.queue.put(None)
 
 
+def _end_now_if_busy(threads, code: int) -> None:
+    """At exit: end the process at once if an abandoned table's solve is still running.
+
+    Registered with ``atexit`` when a second Ctrl-C abandons tables. Python finalizes
+    the interpreter after the exit handlers, and a daemon thread that comes back from
+    XLA then is killed inside XLA's C++ frames, which aborts the process (status 134
+    instead of 130). Everything to keep is already written (atomically) and flushed.
+    """
+    if any(t.is_alive() for t in threads):
+        sys.stdout.flush()
+        sys.stderr.flush()
+        os._exit(code)
+
+
 class Run:
     """One ``brdffit fit`` run over ``tables`` (see the module docstring)."""
 
@@ -276,6 +291,8 @@ class Run:
             stop.count = max(stop.count, 2)
             for i in inflight.values():
                 self.outcomes[i].status = "abandoned"
+            if inflight:
+                atexit.register(_end_now_if_busy, workers.threads, EXIT_INTERRUPTED)
         finally:
             workers.close()
             if in_main:
