@@ -327,8 +327,8 @@ def _per_channel(fn, shared: tuple[Array, ...], *params: Array) -> Array:
     once); ``params`` are the per-channel parameters, scalar or ``(C,)``. For
     ``C <= 8`` (RGB) each channel is evaluated on ``(...)``-shaped arrays with scalar
     parameters and the results are stacked last, so that XLA runs every channel as a
-    contiguous loop; broadcasting ``(N, 1)`` against ``(C,)`` instead ran slower on the
-    CPU (benchmarks/results/eval_throughput.md). More channels (spectral data) use
+    contiguous loop, which broadcasting ``(N, 1)`` against ``(C,)`` does not
+    (benchmarks/results/eval_throughput.md). More channels (spectral data) use
     that broadcast form to keep the program small.
     """
     params = [_channels(p) for p in params]

@@ -38,9 +38,8 @@ def configure_jax() -> str:
     - One XLA thread (:data:`XLA_FLAGS`) unless ``XLA_FLAGS`` is set.
     - CPU computations run inline in the calling thread, not dispatched asynchronously:
       every command waits for its results at once, and the hand-over to XLA's thread
-      cost about 0.06 ms per fit (measured on the speed benchmark's 1e3-sample fit: 0.96-
-      1.07 against 1.01-1.13 ms, best of 30, in 4 alternating runs); ``fit_many``'s two
-      worker threads still run at once (32 tables of 2e3 samples: 0.41 against 0.50 s).
+      costs time on every small fit (benchmarks/results/notes.md); worker threads still
+      run at once.
     - JAX's persistent compilation cache in the user cache directory
       (:func:`enable_compilation_cache`).
     """

@@ -5,9 +5,9 @@ One jitted program per :class:`SolveConfig` and input shape:
 1. **Explore.** With several starts (from the guess's grid search,
    :mod:`~brdffit.fit._guess`), all of them take up to ``explore_steps`` solver steps
    together (``jax.vmap`` over ``optx.least_squares``), and the one with the lowest
-   cost is kept. A vmapped while-loop runs every start until the slowest stops, so
-   running them all to convergence cost several times more (starts far from a
-   minimum took 40-55 steps where the kept one took 10).
+   cost is kept. A vmapped while-loop runs every start until the slowest stops, and
+   starts far from a minimum take several times the steps of the kept one
+   (benchmarks/results/notes.md).
 2. **Finish.** The kept start runs to convergence (``optx.least_squares`` again).
 3. **Summary.** At the solution: the pieces of the covariances (per-channel Gram
    matrices of one linearisation, :func:`~brdffit.fit._solver.channel_normal`), the RMSE per

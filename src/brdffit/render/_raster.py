@@ -108,8 +108,8 @@ def _coefficients(xy: Array, z: Array, w: Array, faces: Array):
 def _gather_rows(table: Array, idx: Array) -> Array:
     """``table[idx]`` for a ``(N, K)`` table, one column at a time: ``idx.shape + (K,)``.
 
-    XLA's CPU gather of whole rows is about 20x slower than K gathers of scalars
-    (measured: 21 ms vs 1.1 ms for 512^2 indices into a (1000, 9) table).
+    XLA's CPU gather of whole rows is much slower than K gathers of scalars
+    (benchmarks/results/notes.md).
     """
     return jnp.stack([table[:, k][idx] for k in range(table.shape[1])], axis=-1)
 

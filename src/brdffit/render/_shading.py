@@ -170,7 +170,7 @@ def _phong(model, mesh, scene, size, dtype):
     n = jnp.where(mask, n, jnp.array([0.0, 0.0, 1.0], dtype))  # background: any unit vector
     p = interpolate(frags, mesh.faces, mesh.vertices)
     # Materialise the per-pixel geometry once: otherwise XLA fuses the gathers into
-    # every use inside the BRDF and recomputes them (measured 2-3x slower on CPU).
+    # every use inside the BRDF and recomputes them (benchmarks/results/notes.md).
     n, p = lax.optimization_barrier((n, p))
     out = surface_radiance(model, p, n, scene.camera.view_dir(p), scene)
     return jnp.where(mask, out, 0.0)
