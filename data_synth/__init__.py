@@ -32,9 +32,9 @@ from ._rigs import (
     uniform as uniform,
 )
 from ._specs import (
-    MODELS as MODELS,
     make_geometry as make_geometry,
     make_model as make_model,
     model_keys as model_keys,
+    models as models,
 )
 from ._synthesize import summary as summary, synthesize as synthesize

@@ -24,21 +24,15 @@ import brdffit
 
 from ._rigs import GEOMETRIES, Geometry
 
-#: Model name -> class (the public brdffit models, by their ``name``).
-MODELS = {
-    cls.name: cls
-    for cls in (brdffit.Lambert, brdffit.Phong, brdffit.BlinnPhong, brdffit.CookTorrance)
-}
+#: Extra keys a spec may give for a model with an ``eta`` parameter (its index from a
+#: tabulated F0 or a named material), and a published fit to start from.
+_ETA_EXTRA = ("material", "f0")
+_NGAN = "ngan"
 
-#: Defaults per model, used where a spec leaves a parameter out.
-DEFAULTS = {
-    "lambert": {"kd": 0.5},
-    "phong": {"kd": 0.5, "ks": 0.5, "shininess": 50.0},
-    "blinn-phong": {"kd": 0.5, "ks": 0.5, "shininess": 50.0},
-    "cook-torrance": {"kd": 0.0, "ks": 1.0, "m": 0.2, "eta": 1.5},
-}
-#: Extra keys a Cook-Torrance spec accepts besides its constructor arguments.
-_CT_EXTRA = ("material", "f0", "ngan", "fresnel", "distribution")
+
+def models() -> dict:
+    """Model name -> class: every model brdffit knows, plugins included."""
+    return {name: brdffit.model_class(name) for name in brdffit.model_names()}
 
 
 def _unknown(kind: str, name: str, known) -> ValueError:
@@ -61,46 +55,53 @@ def ngan_model(name: str, fresnel: str = "schlick") -> brdffit.CookTorrance:
     return fits[name]
 
 
+def _options(cls) -> tuple[str, ...]:
+    """The static options of a model class (their default instance names them)."""
+    return tuple(cls().options())
+
+
 def model_keys(name: str) -> tuple[str, ...]:
-    """The spec keys model ``name`` accepts besides ``model`` (sorted)."""
-    if name not in MODELS:
-        raise _unknown("model", name, MODELS)
-    extra = _CT_EXTRA if name == "cook-torrance" else ()
-    return tuple(sorted({*DEFAULTS[name], *extra}))
+    """The spec keys model ``name`` accepts besides ``model`` (sorted): its declared
+    parameters and static options, and ``material``/``f0``/``ngan`` where it has ``eta``."""
+    known = models()
+    if name not in known:
+        raise _unknown("model", name, known)
+    cls = known[name]
+    params = tuple(p.name for p in cls.declared())
+    extra = (*_ETA_EXTRA, _NGAN) if "eta" in params else ()
+    return tuple(sorted({*params, *_options(cls), *extra}))
 
 
 def make_model(spec: dict) -> brdffit.AbstractBRDF:
     """Build a brdffit model from a model spec (see the module docstring).
 
-    Cook-Torrance's ``eta`` comes from at most one of ``eta``, ``f0``
-    (``eta_from_f0``) or ``material`` (:func:`brdffit.material`); ``ngan`` starts from
-    a published fit, and any of ``kd``, ``ks``, ``m``, ``eta`` given beside it
-    override the fit's values. Unknown names and keys raise ``ValueError``.
+    The keys are the model's declared parameters (missing ones take their declared
+    defaults) and static options. For a model with ``eta``, the index comes from at most
+    one of ``eta``, ``f0`` (``eta_from_f0``) or ``material`` (:func:`brdffit.material`);
+    with ``f0`` or ``material`` the diffuse ``kd`` defaults to 0 (the material's Fresnel
+    reflection alone). ``ngan`` starts from a published Cook-Torrance fit, whose values
+    the spec's own keys override. Unknown names and keys raise ``ValueError``.
     """
     spec = {k: v for k, v in spec.items() if v is not None}
     name = spec.pop("model", "cook-torrance")
     allowed = model_keys(name)
-    cls = MODELS[name]
+    cls = models()[name]
     extra = sorted(set(spec) - set(allowed))
     if extra:
         raise ValueError(
             f"model {name!r} does not take {', '.join(extra)}; it takes {', '.join(allowed)}."
         )
-    if name != "cook-torrance":
-        return cls(**{k: _param(spec.get(k, v)) for k, v in DEFAULTS[name].items()})
-
+    declared = [p.name for p in cls.declared()]
+    options = {k: spec[k] for k in _options(cls) if k in spec}
+    params = {}
+    if _NGAN in spec:
+        base = ngan_model(spec[_NGAN], spec.get("fresnel", "schlick"))
+        params = {k: v for k, v in base.values().items() if k in declared}
+        options.setdefault("fresnel", base.fresnel)
     sources = [k for k in ("eta", "f0", "material") if k in spec]
     if len(sources) > 1:
         raise ValueError(f"give at most one of eta, f0 and material, got {', '.join(sources)}.")
-    options = {k: spec[k] for k in ("distribution",) if k in spec}
-    if "ngan" in spec:
-        base = ngan_model(spec["ngan"], spec.get("fresnel", "schlick"))
-        params = {k: getattr(base, k) for k in ("kd", "ks", "m", "eta")}
-        options["fresnel"] = base.fresnel
-    else:
-        params = dict(DEFAULTS["cook-torrance"])
-        options["fresnel"] = spec.get("fresnel", "dielectric")
-    params.update({k: _param(spec[k]) for k in ("kd", "ks", "m", "eta") if k in spec})
+    params.update({k: _param(spec[k]) for k in declared if k in spec})
     if "f0" in spec:
         f0 = np.asarray(spec["f0"], np.float64)
         if np.any(f0 <= 0.0) or np.any(f0 >= 1.0) or not np.all(np.isfinite(f0)):
@@ -108,6 +109,9 @@ def make_model(spec: dict) -> brdffit.AbstractBRDF:
         params["eta"] = _param((1.0 + np.sqrt(f0)) / (1.0 - np.sqrt(f0)))  # REFERENCE §2
     if "material" in spec:
         params["eta"] = brdffit.material(spec["material"]).eta
+    if sources and sources[0] != "eta" and "kd" in declared and _NGAN not in spec:
+        # a material named by its index reflects by Fresnel alone unless kd says otherwise
+        params.setdefault("kd", 0.0)
     return cls(**params, **options)
 
 
