@@ -17,10 +17,11 @@ examples:
   brdffit synth --recipe gold-in-plane-1pct -o gold.csv
   brdffit synth --list-recipes
 
-defaults: cook-torrance with kd 0, ks 1, m 0.2, eta 1.5 (phong/blinn-phong: kd 0.5,
-ks 0.5, shininess 50; lambert: kd 0.5); --geometry hemisphere (lights at 10, 30,
-50, 70 degrees, 18 x 36 detector grid); --n 10000 for random geometries; no noise;
---seed 0. The same options and seed always give the same bytes.
+defaults: --model cook-torrance (any registered model name works; "brdffit fit
+--help" lists them), each parameter at its declared default unless given (with
+--material or --f0, kd 0); --geometry hemisphere (lights at 10, 30, 50, 70 degrees,
+18 x 36 detector grid); --n 10000 for random geometries; no noise; --seed 0. The
+same options and seed always give the same bytes.
 """
 
 from __future__ import annotations
@@ -93,11 +94,7 @@ def add_arguments(parser: argparse.ArgumentParser) -> None:
     src = parser.add_argument_group("what to measure")
     src.add_argument("--recipe", metavar="NAME", help="a named recipe (or a .toml recipe file)")
     src.add_argument("--list-recipes", action="store_true", help="list the recipes and exit")
-    src.add_argument(
-        "--model",
-        choices=("cook-torrance", "lambert", "phong", "blinn-phong"),
-        help="model (default cook-torrance)",
-    )
+    src.add_argument("--model", help="a registered model name (default cook-torrance)")
     src.add_argument("--ngan", metavar="NAME", help="a published Ngan 2005 Cook-Torrance fit")
     src.add_argument("--material", metavar="NAME", help="eta of a real material (gold, pmma...)")
     for name, text in (
