@@ -237,13 +237,13 @@ def with_values(model: AbstractBRDF, values: dict) -> AbstractBRDF:
     """
     cls = type(model)
     names = _dynamic_names(cls)
-    current = {n: getattr(model, n) for n in names}
     if set(names) == set(_by_name(cls)):
         treedef = jax.tree_util.tree_structure(model)
         if treedef.num_leaves == len(names):
-            leaves = [values.get(n, current[n]) for n in names]
+            leaves = [values[n] if n in values else getattr(model, n) for n in names]
             return jax.tree_util.tree_unflatten(treedef, leaves)
-    return cls(**{**current, **values}, **cls.options(model))
+    # anything else (a sum of lobes, a model with fields of its own) through its rebuild
+    return cls.rebuild(model, **{**cls.values(model), **values})
 
 
 @functools.cache
