@@ -216,13 +216,18 @@ def test_not_converged_exits_3_always_and_is_listed(tables, tmp_path, capsys):
     assert _fit(*args) == 3
     err = capsys.readouterr().err
     assert f"did not pass: {tables[0]}: did not converge" in err
-    assert f"{tables[0]}: error: the fit did not converge" in err
+    # one line per table: the fitter's not-converged warning (or the CLI's, without it)
+    assert (
+        err.count(f"{tables[0]}: warning not-converged: ")
+        + err.count(f"{tables[0]}: error: the fit did not converge")
+        == 1
+    )
     d = json.loads((out_dir / f"{pathlib.Path(tables[0]).stem}.json").read_text())
     assert d["converged"] is False  # written all the same: the best found
     assert [r["converged"] for r in _rows(out_dir / "summary.csv")] == ["False", "False"]
     assert _fit(*args, "--require-converged") == 3  # still accepted, no other effect
     # bad input outranks a fit that did not converge
-    assert _fit(*args, tmp_path / "missing.csv") == 1
+    assert _fit(tmp_path / "missing.csv", *args) == 1
 
 
 def test_warnings_print_one_line_each_and_strict_exits_3(tables, tmp_path, monkeypatch, capsys):

@@ -197,7 +197,8 @@ def add_arguments(parser: argparse.ArgumentParser) -> None:
     )  # fmt: skip
     out.add_argument(
         "--jobs", type=int, default=1, metavar="N",
-        help="tables in flight at once, each on its own thread (default 1)",
+        help="tables in flight at once, each on its own thread (default 1; always 1 with "
+        "--float32, whose solves deadlocked in XLA from two threads)",
     )  # fmt: skip
     bar = out.add_mutually_exclusive_group()
     bar.add_argument(
@@ -239,8 +240,8 @@ def run(args) -> int:
             )
     outputs = _fit_outputs.plan(tables, args.out, args.out_dir)
     run = Run(
-        tables, outputs, settings, resume=args.resume, strict=args.strict, jobs=args.jobs,
-        progress=args.progress,
+        tables, outputs, settings, resume=args.resume, strict=args.strict,
+        jobs=1 if args.float32 else args.jobs, progress=args.progress,
     )  # fmt: skip
     try:
         return run.execute()

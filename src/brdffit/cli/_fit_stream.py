@@ -96,6 +96,7 @@ def _fit_one(outcome: Outcome, settings: Settings, digest: str | None) -> Outcom
     """Read and fit one table (in a worker thread); the main thread writes the result."""
     import brdffit
 
+    outcome = replace(outcome)  # the worker's own copy
     path = outcome.path
     try:
         digest = digest or sha256(path)
@@ -319,7 +320,7 @@ class Run:
             self.say("\n".join(lines), err=False)
             for w in res.warnings:
                 self.say(f"{outcome.path}: warning {w.code}: {w.message}")
-            if not res.converged:
+            if not res.converged and "not-converged" not in {w.code for w in res.warnings}:
                 self.say(f"{outcome.path}: error: the fit did not converge ({res.message})")
         else:
             self.say(f"{outcome.path}: error: {outcome.error}")
