@@ -55,7 +55,7 @@ jax.config.update("jax_enable_x64", True)
 import numpy as np  # noqa: E402
 
 import brdffit  # noqa: E402
-from brdffit.cli._sampling import subsample  # noqa: E402
+from brdffit.cli._sampling import DEFAULT_SAMPLES, subsample  # noqa: E402
 
 HERE = os.path.dirname(os.path.abspath(__file__))
 ROOT = os.path.dirname(HERE)
@@ -228,7 +228,9 @@ def report(raw: dict, meta: dict, quick: bool) -> str:
         "",
         f"Smallest count passing on every converged table (z <= {Z_MAX:g}, |ΔE00 mean - "
         f"all| <= {DE_MEAN_TOL:g}, |p95 - all| <= {DE_P95_TOL:g}, there and at every larger "
-        f"count){', leaving out ' + ', '.join(excluded) if excluded else ''}: **{shown}**.",
+        f"count){', leaving out ' + ', '.join(excluded) if excluded else ''}: **{shown}**. "
+        f"`brdffit fit --samples` defaults to {DEFAULT_SAMPLES:,} "
+        "(`brdffit.cli._sampling.DEFAULT_SAMPLES`).",
         "",
     ]
     return "\n".join(lines)

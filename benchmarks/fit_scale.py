@@ -1,10 +1,11 @@
-"""Peak memory and time of ``brdffit fit`` on 1, 3 and 12 full MERL tables, before and after.
+"""Peak memory and time of ``brdffit fit`` on 1, 3, 12 (and 24) full MERL tables, before/after.
 
 Run: ``.venv/bin/python benchmarks/fit_scale.py [--quick]``; writes
 ``benchmarks/results/fit_scale.md``.
 
 - Tables: 12 development MERL tables (35 MB each) written by
-  ``shared/tools/merl_from_nbrdf.py`` into a temporary folder.
+  ``shared/tools/merl_from_nbrdf.py`` into a temporary folder; the 24-table runs fit
+  them twice, under other names.
 - Each run is a fresh ``python`` child process running ``brdffit.cli.main`` with
   ``PYTHONPATH`` on the variant's ``src``; its peak resident memory and CPU time come
   from ``os.wait4`` (the child's own ``rusage``: ``ru_maxrss``, ``ru_utime + ru_stime``).
@@ -18,7 +19,8 @@ Run: ``.venv/bin/python benchmarks/fit_scale.py [--quick]``; writes
   default), and with ``--all-samples`` every cell, one table at a time.
 - Every variant first fits one table to fill its own persistent compilation cache, so
   the runs measured load their compiled programs instead of compiling. The time per
-  table after compilation is ``(wall(12) - wall(1)) / 11`` (and the same for CPU).
+  table after compilation is ``(wall(k) - wall(1)) / (k - 1)`` for k = 12 and 24 (and the
+  same for CPU).
 """
 
 from __future__ import annotations
@@ -62,11 +64,13 @@ def run_child(tree: str, args: list[str], cache: str, limit_kib: int, log: str) 
     env["BRDFFIT_CACHE_DIR"] = cache
     load = os.getloadavg()[0]
     killed = {"at": 0}
+    cwd = tempfile.mkdtemp(prefix="cwd-", dir=os.path.dirname(log))  # where a default output goes
     with open(log, "wb") as fh:
         t0 = time.perf_counter()
         proc = subprocess.Popen(
-            [sys.executable, "-c", _MAIN, *args], env=env, stdout=fh, stderr=subprocess.STDOUT
-        )
+            [sys.executable, "-c", _MAIN, *args], env=env, stdout=fh, stderr=subprocess.STDOUT,
+            cwd=cwd,
+        )  # fmt: skip
 
         def watch():
             while proc.poll() is None:
@@ -94,7 +98,7 @@ def _rev(ref: str) -> str:
 
 
 def _args(tables: list[str], out: str, extra: list[str]) -> list[str]:
-    return ["fit", *tables, "--out-dir", out, "--no-progress", *extra]
+    return ["fit", *tables, "--out-dir", out, *extra]
 
 
 def main() -> int:
@@ -123,13 +127,20 @@ def main() -> int:
             ["git", "-C", ROOT, "worktree", "add", "--detach", trees[name], ref],
             check=True, capture_output=True,
         )  # fmt: skip
-    variants = [("after", trees["after"], [], (1, 3, 12))]
+    # 24 tables: the 12 again under other names (symbolic links), to show the plateau
+    os.makedirs(os.path.join(scratch, "again"))
+    for t in tables[:12]:
+        twin = os.path.join(scratch, "again", os.path.basename(t).replace(".", "-again."))
+        os.symlink(t, twin)
+        tables.append(twin)
+    quiet = ["--no-progress"]  # the 'before' CLI has no such option (and no bar to hide)
+    variants = [("after", trees["after"], quiet, (1, 3, 12, 24))]
     if not opts.quick:
         variants = [
             ("before", trees["before"], [], (1, 3, 12)),
-            ("after", trees["after"], [], (1, 3, 12)),
-            ("after, --jobs 2", trees["after"], ["--jobs", "2"], (1, 12)),
-            ("after, --all-samples", trees["after"], ["--all-samples"], (1, 3, 12)),
+            ("after", trees["after"], quiet, (1, 3, 12, 24)),
+            ("after, --jobs 2", trees["after"], [*quiet, "--jobs", "2"], (1, 12)),
+            ("after, --all-samples", trees["after"], [*quiet, "--all-samples"], (1, 3, 12)),
         ]
     results = []
     try:
@@ -176,16 +187,20 @@ def main() -> int:
             f"| {r['variant']} | {r['tables']} | {rss} | {r['wall']:.1f} | {r['cpu']:.1f} | "
             f"{r['rc']} | {r['load']:.2f} |"
         )
-    lines += ["", "Time per table after compilation, `(run(12) - run(1)) / 11`:", ""]
+    lines += ["", "Time per table after compilation, `(run(k) - run(1)) / (k - 1)`:", ""]
     for name, *_ in variants:
         by = {r["tables"]: r for r in results if r["variant"] == name}
         # exit 3 (a fit that did not converge) is a complete run too
-        if 1 in by and 12 in by and by[12]["rc"] in (0, 3) and by[1]["rc"] in (0, 3):
-            wall = (by[12]["wall"] - by[1]["wall"]) / 11
-            cpu = (by[12]["cpu"] - by[1]["cpu"]) / 11
-            lines.append(f"- {name}: {wall:.2f} s wall, {cpu:.2f} s CPU per table")
+        done = [k for k in (12, 24) if k in by and by[k]["rc"] in (0, 3)]
+        if 1 in by and by[1]["rc"] in (0, 3) and done:
+            parts = []
+            for k in done:
+                wall = (by[k]["wall"] - by[1]["wall"]) / (k - 1)
+                cpu = (by[k]["cpu"] - by[1]["cpu"]) / (k - 1)
+                parts.append(f"{wall:.2f} s wall, {cpu:.2f} s CPU (from {k} tables)")
+            lines.append(f"- {name}: " + "; ".join(parts))
         else:
-            lines.append(f"- {name}: no complete 12-table run")
+            lines.append(f"- {name}: no complete run of 12 tables")
     lines.append("")
     with open(opts.out, "w") as fh:
         fh.write("\n".join(lines))

@@ -10,12 +10,14 @@ JSON records under "source" the table's path, sha256 and the options that change
 result; --resume skips the tables whose JSON matches them.
 
 A MERL table is fitted on a random subsample of the cells in the fit domain
-(--samples, default {samples:,}; --all-samples for every cell): past that count more
-cells change neither the parameters beyond their standard errors nor the rendered
-colour difference (benchmarks/results/fit_samples.md). An RGL table is sampled at
---samples direction pairs. CSV, Cornell and NPZ tables are fitted whole. Only
-samples with theta_i and theta_o at or below --max-theta (default 80 degrees) are
-fitted.
+(--samples, default {samples:,}; --all-samples for every cell). From that count on,
+fitting every cell instead moved no parameter by more than 3 standard errors (the
+larger of the fitter's and the scatter between subsamples, which was up to a few
+times the fitter's) and the mean colour difference of the rendered fit (CIEDE2000)
+by no more than 0.1, on every development table and seed measured
+(benchmarks/results/fit_samples.md). An RGL table is sampled at --samples direction
+pairs. CSV, Cornell and NPZ tables are fitted whole. Only samples with theta_i and
+theta_o at or below --max-theta (default 80 degrees) are fitted.
 
 Printed per table: parameters ± standard errors (sandwich covariance), the RMSE of f
 in sr^-1 and the RMSE of the fitted metric, each labelled, convergence, and the solve

@@ -18,8 +18,10 @@ from dataclasses import dataclass
 import numpy as np
 
 #: Cells fitted per MERL table (and direction pairs per RGL table) unless --samples or
-#: --all-samples says otherwise; from benchmarks/results/fit_samples.md.
-DEFAULT_SAMPLES = 40_000
+#: --all-samples says otherwise: the smallest count of benchmarks/results/fit_samples.md
+#: at and above which, on every development table and seed, the all-cells fit lies
+#: within 3 standard errors in every parameter and 0.1 in mean ΔE00.
+DEFAULT_SAMPLES = 100_000
 
 
 @dataclass(frozen=True)
