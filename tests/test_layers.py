@@ -7,7 +7,7 @@ The layers of ``brdffit``, lowest first (a module imports only from its own laye
   ``_ngan``, and every other top-level module not named here (``_srgb``, the public
   ``merl`` re-export module, and whatever is added later);
 - 2: the subpackages ``fit`` and ``render``, which must not import each other;
-- 3: the subpackage ``io``;
+- 3: the subpackages ``io`` and ``plot`` (which must not import each other);
 - 4: the subpackage ``cli``, and the package top ``brdffit/__init__.py``.
 
 Rules:
@@ -43,7 +43,7 @@ LAYER_1 = frozenset(
     {"_parameters", "_models", "_registry", "_materials", "_merl_table", "_samples", "_ngan"}
 )
 #: Subpackage -> layer.
-SUBPACKAGES = {"fit": 2, "render": 2, "io": 3, "cli": 4}
+SUBPACKAGES = {"fit": 2, "render": 2, "io": 3, "plot": 3, "cli": 4}
 #: The package top, ``brdffit/__init__.py``.
 TOP_LAYER = 4
 
@@ -209,6 +209,8 @@ KNOWN_MODULES = {
         ("brdffit.fit._fit", "def f():\n    from .. import __version__\n", "upward import"),
         # io is above render: render may not import it, even lazily inside a function
         ("brdffit.render._x", "def f():\n    from ..io import load\n", "upward import"),
+        # plot sits beside io: it takes loaded data, and never reads files through io
+        ("brdffit.plot._x", "from ..io import load\n", "sibling subpackage brdffit.io"),
         # siblings on one layer
         ("brdffit.fit._x", "from ..render import Mesh\n", "sibling subpackage brdffit.render"),
         # reaching into another subpackage's private module, or a private name
@@ -235,6 +237,7 @@ def test_the_checker_finds_each_kind_of_violation(mod, source, words):
     [
         ("brdffit.fit._x", "from .._frame import half_vector\nfrom ._result import FitResult\n"),
         ("brdffit.io._x", "from ..render import Mesh, make_mesh\nfrom .._atomic import x\n"),
+        ("brdffit.plot._x", "from ..fit import FitResult\nfrom ..render import exact\n"),
         ("brdffit.render._x", "from ._raster import _gather_rows\n"),  # within a subpackage
         ("brdffit.cli._x", "import brdffit as bf\nfrom brdffit._version import __version__\n"),
         ("brdffit", "from . import merl as merl\nfrom .fit import fit as fit\n"),
