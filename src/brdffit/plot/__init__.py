@@ -24,6 +24,7 @@ from ._halfdiff import (
 )
 from ._lobe3d import LobeData as LobeData, lobe3d as lobe3d, lobe_data as lobe_data
 from ._polar import polar as polar, polar_data as polar_data
+from ._report import ReportData as ReportData, report as report
 from ._residuals import (
     ResidualData as ResidualData,
     residual_data as residual_data,
