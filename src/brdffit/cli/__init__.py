@@ -1,4 +1,5 @@
-"""The ``brdffit`` command line: ``synth``, ``fit``, ``render``, ``compare``, ``demo``.
+"""The ``brdffit`` command line: ``synth``, ``fit``, ``render``, ``compare``, ``plot``,
+``report``, ``demo``.
 
 Each subcommand lives in its own module exposing ``HELP`` (one line),
 ``add_arguments(parser)`` and ``run(args) -> int``. Heavy imports happen inside
@@ -18,6 +19,8 @@ COMMANDS = {
     "fit": "._fit",
     "render": "._render",
     "compare": "._compare",
+    "plot": "._plot",
+    "report": "._report",
     "demo": "._demo",
 }
 

@@ -31,6 +31,7 @@ from ._residuals import (
     residuals as residuals,
 )
 from ._slice import (
+    DEFAULT_THETA_I as DEFAULT_THETA_I,
     SliceData as SliceData,
     in_plane_samples as in_plane_samples,
     slice as slice,

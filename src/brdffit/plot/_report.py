@@ -170,7 +170,7 @@ def report(fit, data=None, *, table=None, theta_i=None, size: int = 128, title=N
 
     if theta_i is None:
         theta_i = DEFAULT_THETA_I if samples is None else measured_theta_i(samples)
-    slices = slice(src, *measured, theta_i=theta_i, fig=mid, title="in-plane slices")
+    slices = slice(src, *measured, theta_i=theta_i, log=True, fig=mid, title="in-plane slices")
     # the map's reference: the table where there is one (a full map), else the samples
     maps = halfdiff(*measured[:1], src, fig=low, title="θh × θd")
     if samples is not None:
