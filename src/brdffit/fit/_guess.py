@@ -166,6 +166,10 @@ def grid_search(template, data: dict, metric: str, gridded: tuple[str, ...], lin
 
     if n_points == 1 and not gridded:
         scores, solved = jax.tree_util.tree_map(lambda a: a[None], point(0))
+    elif not linear:
+        # the scores alone: lax.map's batching fails on the empty (0, C) solved values
+        scores = jax.lax.map(lambda k: point(k)[0], jnp.arange(n_points), batch_size=_BATCH)
+        solved = None
     else:
         # one grid point after another: (G, n) intermediates would not stay in cache
         scores, solved = jax.lax.map(point, jnp.arange(n_points), batch_size=_BATCH)
