@@ -152,6 +152,14 @@ class AbstractBRDF(eqx.Module):
         f = model.evaluate(g)
         return jnp.where(g.above[..., None], f, 0.0)
 
+    def __add__(self, other):
+        """``a + b``: the sum of two models, a :class:`brdffit.Sum` of lobes."""
+        if not isinstance(other, AbstractBRDF):
+            return NotImplemented
+        from ._sum import Sum  # the sum of lobes sits on this module
+
+        return Sum(self, other)
+
     @abc.abstractmethod
     def evaluate(self, g: Geometry) -> Array:
         """``f`` of shape ``(..., C)`` at the pair ``g``, with the parameters already cast to
