@@ -464,7 +464,8 @@ def test_options_are_static_fields():
     model = bf.CookTorrance(0.1, 0.5, 0.3, 1.5, distribution="phong", fresnel="schlick")
     leaves = jax.tree_util.tree_leaves(model)
     assert len(leaves) == 4  # kd, ks, m, eta: the strings are not pytree leaves
-    assert all(isinstance(x, jax.Array) for x in leaves)
+    # numbers become float64 numpy arrays (no device transfer when a model is built)
+    assert all(isinstance(x, np.ndarray | jax.Array) and x.dtype == np.float64 for x in leaves)
 
 
 # ---------------------------------------------------------------- shape annotations

@@ -7,7 +7,9 @@ modules. Conventions (local frame, normal ``+z``, ``wi`` toward the light,
 """
 
 from . import merl as merl  # the MERL grid: shape, scale, cell index mappings
+from ._abc import ABC as ABC
 from ._albedo import albedo as albedo
+from ._ashikhmin_shirley import AshikhminShirley as AshikhminShirley
 from ._frame import (
     cos_theta as cos_theta,
     dir_to_spherical as dir_to_spherical,
@@ -19,6 +21,7 @@ from ._frame import (
 )
 from ._materials import Material as Material, material as material, materials as materials
 from ._merl_table import MerlTable as MerlTable
+from ._microfacet import GGX as GGX, GGXConductor as GGXConductor, Microfacet as Microfacet
 from ._models import (
     AbstractBRDF as AbstractBRDF,
     BlinnPhong as BlinnPhong,
@@ -29,6 +32,7 @@ from ._models import (
     Phong as Phong,
 )
 from ._ngan import ngan2005 as ngan2005
+from ._oren_nayar import OrenNayar as OrenNayar
 from ._parameters import (
     Above as Above,
     Constraint as Constraint,
@@ -46,6 +50,7 @@ from ._registry import (
     register_model as register_model,
 )
 from ._samples import SampleMeta as SampleMeta, Samples as Samples
+from ._sum import Sum as Sum
 from ._terms import (
     abc_d as abc_d,
     ashikhmin_shirley_diffuse as ashikhmin_shirley_diffuse,

@@ -277,7 +277,7 @@ def parameter(
 ):
     """A model field that holds a declared parameter (a float array).
 
-    The value is converted with ``jnp.asarray`` when the model is built; concrete
+    The value is converted to a float64 numpy array when the model is built; concrete
     values are checked against the constraint's closed range by the model.
     """
     if not constraint.contains(np.asarray(default, np.float64)):

@@ -7,6 +7,8 @@ models without any edit here, in either of two ways:
 - declare an entry point in the group ``brdffit.models`` (``name = "pkg.module:MyModel"``
   in its ``pyproject.toml`` under ``[project.entry-points."brdffit.models"]``). Entry
   points are scanned whenever a name is not found among the registered ones.
+
+Registered names joined by ``+`` name sums of lobes (:func:`model_class`).
 """
 
 from __future__ import annotations
@@ -59,7 +61,19 @@ def _load_entry_points() -> None:
 
 
 def model_class(name: str) -> type:
-    """The class registered as ``name``; a ``ValueError`` with the known names otherwise."""
+    """The class registered as ``name``; a ``ValueError`` with the known names otherwise.
+
+    A name of registered names joined by ``+`` (``"lambert+ggx+ggx"``) is the sum class of
+    those models (:class:`brdffit.Sum`): called with no arguments it builds every lobe at
+    its defaults, each later lobe's ``kd`` at 0.
+    """
+    if "+" in name:
+        parts = [part.strip() for part in name.split("+")]
+        if len(parts) < 2 or not all(parts):
+            raise ValueError(f"model {name!r}: a sum joins model names with '+', as 'a+b'.")
+        from ._sum import sum_class  # sums sit on the models, which import this module
+
+        return sum_class(tuple(model_class(part) for part in parts))
     if name not in _MODELS:
         _load_entry_points()
     if name not in _MODELS:

@@ -14,10 +14,11 @@ pyplot state, so they work headless and in threads. Defaults:
 from __future__ import annotations
 
 import os
-import tempfile
 
 import matplotlib
 import numpy as np
+
+from .._atomic import atomic_path
 
 #: Sequential colour map of BRDF values (perceptually uniform).
 VALUE_CMAP = "magma"
@@ -97,8 +98,8 @@ def channel_weights(channels, channel) -> tuple[np.ndarray, str]:
 def save(fig, path) -> str:
     """Write ``fig`` to ``path`` (PNG, SVG or PDF by extension) atomically; returns the path.
 
-    The file appears whole or not at all: written to a temporary file beside it, then
-    renamed.
+    The file appears whole or not at all (:func:`brdffit._atomic.atomic_path`). SVG and
+    PDF carry no date, so that a figure drawn twice gives the same file.
     """
     path = os.fspath(path)
     ext = os.path.splitext(path)[1].lower()
@@ -106,17 +107,9 @@ def save(fig, path) -> str:
         raise ValueError(
             f"cannot write {path!r}: the extension must be one of {', '.join(FORMATS)}."
         )
-    folder = os.path.dirname(os.path.abspath(path))
-    fd, tmp = tempfile.mkstemp(dir=folder, prefix=".plot-", suffix=ext)
-    os.close(fd)
-    try:
-        # metadata without the date, so that a figure drawn twice gives the same file
-        meta = {"Date": None} if ext in (".svg", ".pdf") else {}
+    meta = {"Date": None} if ext in (".svg", ".pdf") else {}
+    with atomic_path(path, ext) as tmp:
         fig.savefig(tmp, format=FORMATS[ext], metadata=meta)
-        os.replace(tmp, path)
-    finally:
-        if os.path.exists(tmp):
-            os.remove(tmp)
     return path
 
 
