@@ -22,6 +22,7 @@ COMMANDS = {
     "plot": "._plot",
     "report": "._report",
     "demo": "._demo",
+    "export": "._export",
 }
 
 

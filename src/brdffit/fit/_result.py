@@ -186,6 +186,17 @@ class FitResult:
         with atomic_open(path, "w") as fh:
             fh.write(text)
 
+    def to_mitsuba(self) -> dict:
+        """The fitted model as a Mitsuba 3 BSDF dict for ``mitsuba.load_dict``.
+
+        :func:`brdffit.export.to_mitsuba`: exact where Mitsuba has the model's formula,
+        otherwise the closest equivalent with an ``ExportWarning`` stating the measured
+        difference; ``ValueError`` where Mitsuba has no equivalent.
+        """
+        from ..export import to_mitsuba  # the exporters sit above the fit layer
+
+        return to_mitsuba(self.model)
+
     @classmethod
     def from_dict(cls, d: dict, source: str = "<dict>") -> FitResult:
         missing = [k for k in _REQUIRED if k not in d]
