@@ -592,3 +592,12 @@ def test_progress_bar_over_tables_with_time_remaining(tables, tmp_path, capsys):
     assert _fit(*tables[:2], "--multistart", "1", "--out-dir", tmp_path, "--progress") == 0
     err = capsys.readouterr().err
     assert "brdffit fit" in err and "2/2" in err and "table" in err and "<" in err
+
+
+def test_cli_metric_choices_are_the_fitters():
+    # the CLI spells the names out (its --help imports no JAX); they must not drift apart
+    from brdffit.cli import _fit as cli_fit
+    from brdffit.fit import DEFAULT_METRIC, METRICS
+
+    assert cli_fit.METRICS == METRICS
+    assert DEFAULT_METRIC in cli_fit.METRICS

@@ -57,10 +57,12 @@ import sys
 
 from ._sampling import DEFAULT_SAMPLES
 
+# brdffit.fit.METRICS, spelled out so that --help does not import JAX (tested equal)
+METRICS = ("l2", "cosine-weighted", "log", "cube-root", "lightness")
+
 HELP = "fit an analytic BRDF model to measured tables (JSON out)"
 __doc__ = __doc__.replace("{samples:,}", f"{DEFAULT_SAMPLES:,}")
 
-_METRICS = ("l2", "cosine-weighted", "log", "cube-root")
 _SOLVERS = ("levenberg-marquardt", "dogleg")
 
 
@@ -118,7 +120,7 @@ def add_arguments(parser: argparse.ArgumentParser) -> None:
         "--model", default="cook-torrance", help="model name, listed below (default cook-torrance)"
     )
     model.add_argument(
-        "--metric", choices=_METRICS, default=None, help="residual metric (default: the fitter's)"
+        "--metric", choices=METRICS, default=None, help="residual metric (default: the fitter's)"
     )
     model.add_argument(
         "--solver", choices=_SOLVERS, default=None, help="least-squares solver (default LM)"

@@ -54,8 +54,9 @@ from ._solve import (
 from ._uncertainty import correlation, covariances
 
 _COVARIANCES = ("sandwich", "classic")
-#: The metric a fit minimises unless told otherwise.
-DEFAULT_METRIC = "cosine-weighted"
+#: The metric a fit minimises unless told otherwise: the cube root of the reflected
+#: radiance, whose error tracks the rendered L* error (benchmarks/results/metric_choice.md).
+DEFAULT_METRIC = "lightness"
 
 
 @dataclass
@@ -485,7 +486,7 @@ def fit(
         model: a registered model name (:func:`brdffit.model_names`), a model class, or
             a model object whose static options and parameter values (as ``init``) are
             used.
-        metric: ``"l2"``, ``"cosine-weighted"`` (default), ``"log"`` or ``"cube-root"``.
+        metric: one of :data:`brdffit.fit.METRICS`; ``"lightness"`` by default.
         solver: ``"levenberg-marquardt"`` (default, brdffit's :class:`LevenbergMarquardt`)
             or ``"dogleg"`` (optimistix's ``Dogleg``, for comparison).
         init: starting values, a dict by parameter name or a model object; the others
