@@ -7,7 +7,7 @@ The layers of ``brdffit``, lowest first (a module imports only from its own laye
   ``_ngan``, and every other top-level module not named here (``_srgb``, the public
   ``merl`` re-export module, and whatever is added later);
 - 2: the subpackages ``fit`` and ``render``, which must not import each other;
-- 3: the subpackages ``io`` and ``plot`` (which must not import each other);
+- 3: the subpackages ``io``, ``plot`` and ``select`` (which must not import each other);
 - 4: the subpackage ``cli``, and the package top ``brdffit/__init__.py``.
 
 Rules:
@@ -43,7 +43,7 @@ LAYER_1 = frozenset(
     {"_parameters", "_models", "_registry", "_materials", "_merl_table", "_samples", "_ngan"}
 )
 #: Subpackage -> layer.
-SUBPACKAGES = {"fit": 2, "render": 2, "io": 3, "plot": 3, "cli": 4}
+SUBPACKAGES = {"fit": 2, "render": 2, "io": 3, "plot": 3, "select": 3, "cli": 4}
 #: The package top, ``brdffit/__init__.py``.
 TOP_LAYER = 4
 

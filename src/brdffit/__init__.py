@@ -91,6 +91,7 @@ from .io import (
     read_exr as read_exr,
     read_merl as read_merl,
     read_rgl as read_rgl,
+    read_scene as read_scene,
     save as save,
     spectral_to_rgb as spectral_to_rgb,
     write_exr as write_exr,
@@ -106,9 +107,11 @@ from .render import (
     PerspectiveCamera as PerspectiveCamera,
     PointLight as PointLight,
     Scene as Scene,
+    SceneSpec as SceneSpec,
     comparison_sheet as comparison_sheet,
     default_scene as default_scene,
     delta_e00 as delta_e00,
+    environment_lights as environment_lights,
     exact as exact,
     fidelity as fidelity,
     fidelity_scene as fidelity_scene,
@@ -120,3 +123,4 @@ from .render import (
     render as render,
     uv_sphere as uv_sphere,
 )
+from .select import Selection as Selection, select as select

@@ -8,6 +8,7 @@ solver's coordinates of a model (``_layout``), the residuals and their Jacobian
 result and its JSON (``_result``), many tables (``_many``).
 """
 
+from ._crossval import CrossValidation as CrossValidation, cross_validate as cross_validate
 from ._fit import DEFAULT_METRIC as DEFAULT_METRIC, fit as fit
 from ._many import fit_many as fit_many
 from ._metrics import METRICS as METRICS, residual as residual, signed_cbrt as signed_cbrt

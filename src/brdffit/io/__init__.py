@@ -21,3 +21,4 @@ from ._npz import read_npz as read_npz, write_npz as write_npz
 from ._obj import load_obj as load_obj
 from ._pbrt import read_pbrt_brdf as read_pbrt_brdf, spectral_to_rgb as spectral_to_rgb
 from ._rgl import RglTable as RglTable, load_rgl as load_rgl, read_rgl as read_rgl
+from ._scene import read_scene as read_scene

@@ -38,6 +38,11 @@ from ._mesh import (
 from ._raster import Fragments as Fragments, interpolate as interpolate, rasterize as rasterize
 from ._render import render as render
 from ._scene import Scene as Scene, default_scene as default_scene
+from ._scene_file import (
+    SceneSpec as SceneSpec,
+    environment_lights as environment_lights,
+    scene_from_dict as scene_from_dict,
+)
 from ._shading import (
     SHADERS as SHADERS,
     exact as exact,
