@@ -42,12 +42,29 @@ def pairs(n: int = N_PAIRS, seed: int = SEED) -> tuple[np.ndarray, np.ndarray]:
     return out[0], out[1]
 
 
+#: Pairs per jitted call of :func:`model_f` (one compilation per model structure).
+CHUNK = 8192
+
+
+def _call(model, wi, wo):
+    return model(wi, wo)
+
+
 def model_f(model, wi: np.ndarray, wo: np.ndarray) -> np.ndarray:
-    """brdffit's ``f`` in float64, ``(n, C)``."""
+    """brdffit's ``f`` in float64, ``(n, C)``, in jitted chunks of :data:`CHUNK` pairs."""
     import jax
 
+    wi, wo = np.asarray(wi, np.float64), np.asarray(wo, np.float64)
+    n = wi.shape[0]
+    pad = -n % CHUNK
+    if pad:  # the padding repeats a pair: same shape every call, values discarded
+        wi = np.concatenate([wi, np.repeat(wi[:1], pad, 0)])
+        wo = np.concatenate([wo, np.repeat(wo[:1], pad, 0)])
     with jax.enable_x64(True):
-        return np.asarray(model(np.asarray(wi, np.float64), np.asarray(wo, np.float64)))
+        fn = jax.jit(_call)
+        out = [np.asarray(fn(model, wi[j : j + CHUNK], wo[j : j + CHUNK])) for j in
+               range(0, wi.shape[0], CHUNK)]
+    return np.concatenate(out)[:n]
 
 
 @dataclass(frozen=True)
