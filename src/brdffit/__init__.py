@@ -124,3 +124,13 @@ from .render import (
     uv_sphere as uv_sphere,
 )
 from .select import Selection as Selection, select as select
+
+
+def explore(model_or_fit, data=None, **options):
+    """Sliders for a model's parameters in Jupyter: :func:`brdffit.plot.explore`.
+
+    Imported on first call, so that ``import brdffit`` loads neither matplotlib nor ipywidgets.
+    """
+    from .plot import explore as explore_
+
+    return explore_(model_or_fit, data, **options)

@@ -10,13 +10,16 @@ Views (each takes any mix of models, fits, measured tables and Samples; see
   ratio of two sources;
 - :func:`albedo`: directional albedo against ``theta_i``, with the energy bound;
 - :func:`residuals`: a fit's residuals over ``(theta_i, theta_o)`` and their histogram;
-- :func:`report`: one page of a fit against its data.
+- :func:`report`: one page of a fit against its data;
+- :func:`explore`: sliders over a model's parameters moving its slice, lobe and sphere
+  (Jupyter; also ``brdffit.explore``).
 
 Each figure keeps what it drew in ``fig.plot_data`` (the ``*_data`` functions return
 the same without drawing), and ``out=`` writes PNG, SVG or PDF.
 """
 
 from ._albedo import AlbedoData as AlbedoData, albedo as albedo, albedo_data as albedo_data
+from ._explore import Explorer as Explorer, explore as explore
 from ._halfdiff import (
     HalfDiffData as HalfDiffData,
     halfdiff as halfdiff,
