@@ -22,6 +22,7 @@ COMMANDS = {
     "plot": "._plot",
     "report": "._report",
     "demo": "._demo",
+    "select": "._select",
     "export": "._export",
 }
 

@@ -129,7 +129,7 @@ def _reference_exposure(reference, spec: SceneSpec, dtype) -> float | None:
     """
     if spec.exposure is None:
         return None
-    k0 = fidelity(reference, reference, spec.scene, size=spec.size, dtype=dtype).exposure
+    k0 = _scene_error(reference, reference, spec, None, dtype).exposure
     return spec.exposure * 0.8 / k0
 
 
