@@ -167,7 +167,7 @@ def frame_arrays(model, values, wi, wo, data_wi, data_wo, data_values, used, sce
     f = m(wi, wo)
     image = exact(m, scene=scene, size=size)
     fd = m(data_wi, data_wo)
-    count = jnp.maximum(jnp.sum(used), 1)
+    count = jnp.maximum(jnp.sum(used.astype(fd.dtype)), 1.0)
     rmse = jnp.sqrt(jnp.sum(jnp.where(used[:, None], (fd - data_values) ** 2, 0.0), 0) / count)
     return f, image, rmse
 
@@ -182,6 +182,13 @@ def _broadcast_channels(model, n: int):
         if model.parameters()[name].per_channel and np.ndim(v) == 0
     }
     return with_values(model, values) if values else model
+
+
+def _peak(a) -> float:
+    """The largest finite value of ``a``, 0 when it has none."""
+    a = np.asarray(a, np.float64)
+    a = a[np.isfinite(a)]
+    return float(a.max()) if a.size else 0.0
 
 
 class Explorer:
@@ -380,11 +387,9 @@ class Explorer:
         if self.log:
             lim = self._log_limits(f) or (1e-3, 1.0)
         else:
-            top = max([float(np.nanmax(f[:, drawn]))] + [float(np.max(p)) for p in self._points])
+            top = max(_peak(f[:, drawn]), *[_peak(p) for p in self._points])
             lim = (0.0, max(top, 1e-12) * 1.05)
-        rmax = max(
-            [float(np.nanmax(lobe[:, drawn]))] + [float(np.max(p)) for p in self._polar_points]
-        )
+        rmax = max(_peak(lobe[:, drawn]), *[_peak(p) for p in self._polar_points])
         return lim, max(rmax, 1e-12) * 1.05
 
     def _limits_hold(self, lim, rmax) -> bool:
@@ -491,7 +496,7 @@ class Explorer:
                     readout_format=".4g",
                 )
             slider.description = s.label
-            slider.description_tooltip = s.doc
+            slider.tooltip = s.doc
             self._sliders[s.label] = slider
         self._sliders["theta_i"] = w.FloatSlider(
             value=self._theta_i, min=0.0, max=89.0, step=1.0, readout_format=".0f"
