@@ -48,8 +48,9 @@ def _models_exact():
         ),
         "lambert+two-lobes": bf.Lambert(RGB([0.2, 0.3, 0.4]))
         + bf.Microfacet(None, 0.3, 0.08, 1.5, shadowing="smith-separable", diffuse=False)
-        + bf.Microfacet(None, 0.2, 0.5, RGB([1.4, 1.5, 1.7]), shadowing="smith-separable",
-                        diffuse=False),
+        + bf.Microfacet(
+            None, 0.2, 0.5, RGB([1.4, 1.5, 1.7]), shadowing="smith-separable", diffuse=False
+        ),
     }
 
 
@@ -165,8 +166,8 @@ def test_no_equivalent_is_refused_with_the_difference(model, target, match):
 def test_oren_nayar_at_sigma_zero_is_lambert_exactly():
     out = export.export(bf.OrenNayar(RGB([0.2, 0.4, 0.6]), 0.0), "mitsuba")
     assert out.exact
-    assert out.material == {"type": "diffuse", "reflectance": {"type": "rgb",
-                                                               "value": [0.2, 0.4, 0.6]}}
+    rgb = {"type": "rgb", "value": [0.2, 0.4, 0.6]}
+    assert out.material == {"type": "diffuse", "reflectance": rgb}
 
 
 def test_pbrt_conductor_line_and_value_at_normal_incidence():

@@ -15,7 +15,9 @@ and reflectances ``weight_j / w_j``, nested two at a time; reflectances must sta
 so ``M <= 1`` (a single term needs only its own weight at most 1). Lambert, and a GGX or
 Beckmann lobe with separable Smith G (Walter's G1 for Beckmann) and a dielectric or conductor
 F, are exact. ``roughplastic`` is not used: its diffuse term is Fresnel-weighted and
-tabulated (REFERENCE §8.1), so it is further from every brdffit model than this blend.
+tabulated (REFERENCE §8.1), so it is further from every brdffit model than this blend (for
+``GGX(kd=(0.5, 0.4, 0.3), ks=0.5, alpha=0.1, eta=1.5)``, measured with Mitsuba: 10-11% for
+``roughplastic`` against 0.3-0.4% for the blend, whose only difference is G).
 """
 
 from __future__ import annotations
