@@ -33,6 +33,7 @@ from jax.typing import ArrayLike
 
 from .._safe import eps, float_dtype
 
+#: Metric names (``fit(metric=...)``, ``--metric``); the table above defines each.
 METRICS = ("l2", "cosine-weighted", "log", "cube-root", "lightness")
 
 #: Units of each metric's residual, for reports.

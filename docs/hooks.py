@@ -1,0 +1,81 @@
+"""mkdocs hooks: pages generated from the code, so that the docs cannot drift from it.
+
+- ``<!-- params NAME -->`` becomes the table of model NAME's declared parameters and static
+  options (:meth:`brdffit.AbstractBRDF.declared`, the dataclass fields marked static);
+- ``<!-- cli -->`` becomes ``brdffit --help`` and every ``brdffit COMMAND --help``, from the
+  parser the command line itself builds (:func:`brdffit.cli.build_parser`);
+- the notebooks in ``notebooks/`` are added to the site as ``notebooks/NAME.ipynb`` before
+  mkdocs-jupyter converts them, so they are rendered from their committed sources.
+"""
+
+from __future__ import annotations
+
+import argparse
+import dataclasses
+import os
+import pathlib
+import re
+
+from mkdocs.plugins import event_priority
+from mkdocs.structure.files import File
+
+ROOT = pathlib.Path(__file__).resolve().parent.parent
+_PARAMS = re.compile(r"<!-- params ([a-z0-9-]+) -->")
+_CLI = "<!-- cli -->"
+
+
+@event_priority(100)  # before mkdocs-jupyter's on_files picks the notebooks up
+def on_files(files, config):
+    for path in sorted((ROOT / "notebooks").glob("*.ipynb")):
+        uri = f"notebooks/{path.name}"
+        if files.get_file_from_path(uri) is None:
+            files.append(
+                File(uri, str(ROOT), config["site_dir"], config["use_directory_urls"])
+            )
+    return files
+
+
+def on_page_markdown(markdown, page, config, files):
+    if "<!-- params " in markdown:
+        markdown = _PARAMS.sub(lambda m: _params_table(m.group(1)), markdown)
+    if _CLI in markdown:
+        markdown = markdown.replace(_CLI, _cli_reference())
+    return markdown
+
+
+def _params_table(name: str) -> str:
+    import brdffit
+
+    cls = brdffit.model_class(name)
+    rows = [
+        f"`brdffit.{cls.__name__}`, registered as `{name}`.",
+        "",
+        "| parameter | layout | default | model accepts | fit range | meaning |",
+        "|---|---|---|---|---|---|",
+    ]
+    for p in cls.declared():
+        layout = "per channel" if p.per_channel else "shared"
+        if not p.per_channel and p.may_be_per_channel:
+            layout += " (or per channel)"
+        rows.append(
+            f"| `{p.name}` | {layout} | {p.default:g} | {p.describe_domain()} | "
+            f"{p.constraint.describe()} | {p.doc} |"
+        )
+    options = [f for f in dataclasses.fields(cls) if f.metadata.get("static")]
+    if options:
+        rows += ["", "| option | default |", "|---|---|"]
+        rows += [f"| `{f.name}` | `{f.default!r}` |" for f in options]
+    return "\n".join(rows)
+
+
+def _cli_reference() -> str:
+    os.environ["COLUMNS"] = "100"  # argparse wraps the help at this width
+    from brdffit.cli import build_parser
+
+    parser = build_parser()
+    parser.prog = "brdffit"
+    sub = next(a for a in parser._actions if isinstance(a, argparse._SubParsersAction))
+    parts = ["## `brdffit`", "", "```text", parser.format_help().rstrip(), "```", ""]
+    for name, p in sub.choices.items():
+        parts += [f"## `brdffit {name}`", "", "```text", p.format_help().rstrip(), "```", ""]
+    return "\n".join(parts)

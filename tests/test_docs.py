@@ -1,0 +1,118 @@
+"""The API reference covers every public name, and every public name has a docstring.
+
+Public names are those a user reaches by attribute: the names in the namespace of each
+module below that do not start with ``_`` and are not modules. Each must
+
+- have a docstring, as the docs build reads it (griffe, statically: a class or function
+  docstring, or a constant's ``#:`` comment, read by the griffe-sphinx extension), and
+- be rendered by a ``::: identifier`` directive of one of the pages in ``docs/api/``,
+  under any path that leads to the same object (``brdffit.load`` is ``brdffit.io.load``).
+
+``make test`` then builds the site with ``mkdocs build --strict``, which fails on a broken
+link or anchor, on a page that is not in the nav, and on a snippet file that is missing.
+"""
+
+from __future__ import annotations
+
+import importlib
+import pathlib
+import re
+import types
+
+import pytest
+
+ROOT = pathlib.Path(__file__).resolve().parent.parent
+API_DIR = ROOT / "docs" / "api"
+MODULES = (
+    "brdffit",
+    "brdffit.fit",
+    "brdffit.render",
+    "brdffit.io",
+    "brdffit.plot",
+    "brdffit.select",
+    "brdffit.export",
+    "brdffit.merl",
+    "data_synth",
+)
+_DIRECTIVE = re.compile(r"^::: *([\w.]+)\s*$", re.M)
+
+
+def _public(modname: str) -> list[str]:
+    mod = importlib.import_module(modname)
+    return sorted(
+        n
+        for n, v in vars(mod).items()
+        if not n.startswith("_")
+        and not isinstance(v, types.ModuleType)
+        and type(v).__module__ != "__future__"  # `from __future__ import annotations`
+    )
+
+
+def _resolve(ident: str):
+    """The object at a dotted path: the longest importable module prefix, then getattr."""
+    parts = ident.split(".")
+    for i in range(len(parts), 0, -1):
+        try:
+            obj = importlib.import_module(".".join(parts[:i]))
+        except ImportError:
+            continue
+        for p in parts[i:]:
+            obj = getattr(obj, p)
+        return obj
+    raise ImportError(ident)
+
+
+@pytest.fixture(scope="module")
+def documented():
+    """``id`` of every object a ``:::`` directive renders, a module's members included."""
+    idents = [m for f in sorted(API_DIR.glob("*.md")) for m in _DIRECTIVE.findall(f.read_text())]
+    assert idents, f"no ::: directives in {API_DIR}"
+    ids = {}
+    for ident in idents:
+        obj = _resolve(ident)
+        ids[id(obj)] = ident
+        if isinstance(obj, types.ModuleType):  # a module page renders its public members
+            for n in _public(ident):
+                ids[id(getattr(obj, n))] = f"{ident}.{n}"
+    return ids
+
+
+@pytest.fixture(scope="module")
+def griffe_modules():
+    import griffe  # installed with mkdocstrings-python (the docs extra)
+
+    # griffe-sphinx reads a constant's ``#:`` comment as its docstring, as the docs build does
+    extensions = griffe.load_extensions("griffe_sphinx")
+    loader = griffe.GriffeLoader(search_paths=[str(ROOT / "src"), str(ROOT)], extensions=extensions)
+    loader.load("brdffit")
+    loader.load("data_synth")
+    loader.resolve_aliases(implicit=False, external=False)
+    return loader.modules_collection
+
+
+@pytest.mark.parametrize("modname", MODULES)
+def test_every_public_name_is_in_the_api_pages(modname, documented):
+    mod = importlib.import_module(modname)
+    missing = [n for n in _public(modname) if id(getattr(mod, n)) not in documented]
+    assert not missing, f"{modname}: not rendered by any ::: directive in docs/api/: {missing}"
+
+
+@pytest.mark.parametrize("modname", MODULES)
+def test_every_public_name_has_a_docstring(modname, griffe_modules):
+    module = griffe_modules.get_member(modname)
+    missing = []
+    for n in _public(modname):
+        doc = module[n].docstring
+        if doc is None or not doc.value.strip():
+            missing.append(n)
+    assert not missing, f"{modname}: public names without a docstring: {missing}"
+
+
+def test_api_directives_resolve():
+    """A ``:::`` path that names nothing would fail the build; say which page holds it."""
+    for f in sorted(API_DIR.glob("*.md")):
+        for ident in _DIRECTIVE.findall(f.read_text()):
+            try:
+                _resolve(ident)
+            except (ImportError, AttributeError) as err:
+                pytest.fail(f"{f.relative_to(ROOT)}: ::: {ident} does not resolve ({err})")
