@@ -22,10 +22,11 @@ slider move changes array values only: no retracing, no recompilation. The slice
 directions are padded to a fixed count so that a new ``theta_i`` does not recompile
 either.
 
-**A redraw.** The slider move sets the lines' values, the axes' limits and the image,
-draws the figure on its Agg canvas (the layout frozen after the first draw) and sends
-the pixels to the notebook as a PNG. A new ``theta_i`` redraws the views from scratch
-(its measured points change).
+**A redraw.** The slider move sets the lines' values and the image and draws them over
+the stored background of the axes (blitting on the Agg canvas; the axes themselves are
+drawn again only when the values leave their limits), then sends the pixels to the
+notebook as a JPEG (the static figure is a PNG). A new ``theta_i`` redraws the views
+from scratch (its measured points change).
 
 **Slider ranges** come from each parameter's declared constraint (:mod:`brdffit._parameters`):
 a bounded range of width at most 10 is linear over the whole range; a nonlinear
@@ -59,6 +60,11 @@ from ._style import new_figure
 SLICE_SLOTS = 1024
 #: Steps across a slider's range.
 SLIDER_STEPS = 200
+#: Headroom of the axes above the values at a full redraw (log axis, linear axis).
+HEADROOM_LOG = 10.0
+HEADROOM = 1.5
+#: JPEG quality of the frames a move sends to the notebook.
+JPEG_QUALITY = 92
 #: Figure size (inches) and resolution of the redrawn figure.
 FIGSIZE = (13.0, 4.0)
 DPI = 80
@@ -396,8 +402,8 @@ class Explorer:
         """Whether the drawn axes still show these values well (else: a full redraw)."""
         (_, hi), (_, cur_hi) = lim, self._slice_ax.get_ylim()
         cur_r = self._polar_ax.get_rmax()
-        shrink = 100.0 if self.log else 3.0
-        return hi <= cur_hi * 1.0001 and hi >= cur_hi / shrink and cur_r / 3.0 <= rmax <= cur_r
+        shrink = 1000.0 if self.log else 4.0
+        return cur_hi / shrink <= hi <= cur_hi and cur_r / 4.0 <= rmax <= cur_r
 
     def _redraw(self, first: bool = False) -> None:
         x, f, image, rmse = self.compute()
@@ -429,12 +435,18 @@ class Explorer:
             for artist in self._dynamic:
                 self.figure.draw_artist(artist)
         if self._live:
-            self._image_widget.value = self.png()
+            self._image_widget.value = self.jpeg()
             self._label.value = self._title()
 
     def _full_draw(self, lim, rmax, first: bool) -> None:
-        """Draw everything: the axes at new limits, stored as the background of later moves."""
-        self._slice_ax.set_ylim(*lim)
+        """Draw everything: the axes at new limits, stored as the background of later moves.
+
+        The limits leave headroom (a decade on a log axis, half the range on a linear
+        one) so that a drag redraws the axes seldom.
+        """
+        lo, hi = lim
+        self._slice_ax.set_ylim(lo, hi * (HEADROOM_LOG if self.log else HEADROOM))
+        rmax = rmax * HEADROOM
         self._polar_ax.set_rlim(0.0, rmax)
         self._light_ray.set_ydata([0.0, rmax])
         canvas = self.figure.canvas
@@ -454,12 +466,22 @@ class Explorer:
         return [*self._slice_lines, *self._polar_lines, self._image, *text]
 
     def png(self) -> bytes:
-        """The figure as drawn last, PNG bytes (fast compression)."""
+        """The figure as drawn last, PNG bytes (the static figure)."""
+        return self._encode("png", compress_level=1)
+
+    def jpeg(self) -> bytes:
+        """The figure as drawn last, JPEG bytes: what a move sends to the notebook (a PNG
+        of the figure takes ten times longer to encode)."""
+        return self._encode("jpeg", quality=JPEG_QUALITY)
+
+    def _encode(self, fmt: str, **options) -> bytes:
         from PIL import Image
 
-        rgba = np.asarray(self.figure.canvas.buffer_rgba())
+        canvas = self.figure.canvas
+        w, h = canvas.get_width_height(physical=True)
+        rgb = Image.frombuffer("RGBA", (w, h), canvas.buffer_rgba(), "raw", "RGBA", 0, 1)
         buf = io.BytesIO()
-        Image.fromarray(rgba[..., :3]).save(buf, format="png", compress_level=1)
+        rgb.convert("RGB").save(buf, format=fmt, **options)
         return buf.getvalue()
 
     # -- widgets --------------------------------------------------------------------------
@@ -510,7 +532,7 @@ class Explorer:
         self._live = True  # the title without the RMSE from here on, drawn once
         self._suptitle.set_animated(False)
         self._background = None
-        self._image_widget = w.Image(format="png")
+        self._image_widget = w.Image(format="jpeg")
         self._redraw()
         grid = w.GridBox(
             list(self._sliders.values()),
