@@ -3,7 +3,10 @@
 The grid samples on purpose what breaks naive kernels: theta exactly 0, 89.999
 and 90 degrees, ``wi == wo``, ``wo`` the mirror of ``wi`` and ``wo == -wi``
 (``|wi + wo| = 0``), roughness ``m`` 1e-4 and 2, ``eta`` 1 + 1e-7 and 1e3, and
-``f0`` 0 and 1 - 1e-7, in float32 and float64.
+``f0`` 0 and 1 - 1e-7, in float32 and float64. The model family adds ``alpha`` 1e-4 to 2,
+Oren-Nayar's ``sigma`` 0 to pi/2, a conductor's ``n`` 0 to 1e3 and ``k`` 0 to 1e3, ABC's
+``B`` 0 to 3e6 and ``C`` 0, and Ashikhmin-Shirley's ``n`` 1 to 1e5, one compiled call per
+dtype over every structure.
 """
 
 from __future__ import annotations
@@ -210,3 +213,99 @@ def test_jacobians_agree_with_finite_differences(name):
     assert_allclose(fwd, fd, rtol=1e-6, atol=1e-6 * scale)
     # every parameter influences f (so the check covers each column)
     assert np.all(np.max(np.abs(fd), axis=0) > 0)
+
+
+# ---------------------------------------------------------------- the model family
+
+
+def _family_grid() -> dict[str, list]:
+    """Per model structure, the variants at the issue's extremes (scalar parameters).
+
+    Roughness 1e-4 to 2, ``sigma`` 0 to pi/2, ``eta`` 1 + 1e-7 to 1e3, ``k`` 0 to 1e3 and
+    Ashikhmin-Shirley's ``n`` 1 to 1e5, crossed where two of them meet in one term.
+    """
+    alphas, etas = [1e-4, 0.3, 2.0], [1.0 + 1e-7, 1.5, 1e3]
+    ns, ks = [0.0, 1.0 + 1e-7, 1.5, 1e3], [0.0, 1.0, 1e3]
+    grid = {
+        "oren-nayar-full": [bf.OrenNayar(1.0, s) for s in (0.0, 0.4, math.pi / 2)],
+        "oren-nayar-qualitative": [
+            bf.OrenNayar(1.0, s, form="qualitative") for s in (0.0, 0.4, math.pi / 2)
+        ],
+        "ashikhmin-shirley": [
+            bf.AshikhminShirley(0.5, rs, n) for n in (1.0, 100.0, 1e5) for rs in (0.0, 1.0)
+        ],
+        "abc": [
+            bf.ABC(0.1, 2.0, b, c, ior)
+            for b in (0.0, 100.0, 3e6)
+            for c in (0.0, 1.5)
+            for ior in etas
+        ],
+        "ggx": [bf.GGX(0.5, 1.0, a, e) for a in alphas for e in etas],
+        "ggx-conductor": [bf.GGXConductor(a, n, k) for a in alphas for n in ns for k in ks],
+        "lambert+ggx+ggx": [
+            bf.Lambert(0.5) + bf.GGX(0.0, 1.0, a, e) + bf.GGX(0.0, 0.5, 2.0, e)
+            for a in alphas
+            for e in etas
+        ],
+    }
+    # Microfacet: each D, G (both Beckmann G1 forms) and F at least once beside the named
+    # models (ggx: GGX, height-correlated, dielectric; ggx-conductor: GGX, separable, conductor)
+    combos = [
+        ("beckmann", "smith-separable", "walter", "conductor"),
+        ("beckmann", "smith-height-correlated", "exact", "dielectric"),
+        ("phong", "vcavity", "exact", "schlick"),
+        ("phong", "smith-height-correlated", "exact", "conductor"),
+        ("ggx", "vcavity", "exact", "dielectric"),
+    ]
+    for dist, shadowing, g1, fresnel in combos:
+        if fresnel == "dielectric":
+            params = [{"eta": e} for e in etas]
+        elif fresnel == "schlick":
+            params = [{"f0": f} for f in (0.0, 0.04, 1.0 - 1e-7)]
+        else:
+            params = [{"eta": n, "k": k} for n in ns for k in ks]
+        grid[f"microfacet-{dist}-{shadowing}-{g1}-{fresnel}"] = [
+            bf.Microfacet(0.5, 1.0, a, distribution=dist, shadowing=shadowing,
+                          fresnel=fresnel, g1=g1, **p)  # fmt: skip
+            for a in alphas
+            for p in params
+        ]
+    return grid
+
+
+FAMILY_GRID = _family_grid()
+
+
+def _stack(models):
+    return jax.tree_util.tree_map(lambda *xs: np.stack([np.asarray(x) for x in xs]), *models)
+
+
+@jax.jit
+def _family_values_and_grads(batches, wi, wo):
+    """``_values_and_grads`` of every variant of every structure, in one compiled call."""
+    return {
+        name: jax.vmap(_values_and_grads, in_axes=(0, None, None))(batch, wi, wo)
+        for name, batch in batches.items()
+    }
+
+
+@pytest.mark.parametrize("dtype", DTYPES, ids=["float32", "float64"])
+def test_family_finite_at_extremes(dtype):
+    wi, wo = _pairs(dtype)
+    batches = {name: _cast(_stack(models), dtype) for name, models in FAMILY_GRID.items()}
+    out = _family_values_and_grads(batches, wi, wo)
+    for name, (f, grads) in out.items():
+        assert f.dtype == dtype, name
+        f = np.asarray(f)
+        assert np.all(np.isfinite(f)), f"non-finite f in {name}"
+        assert np.all(f >= 0), name
+        leaves = jax.tree_util.tree_leaves(grads)
+        assert len(leaves) == len(jax.tree_util.tree_leaves(batches[name])), name
+        for leaf in leaves:
+            assert np.all(np.isfinite(np.asarray(leaf))), f"non-finite gradient in {name}"
+    # the grid is meaningful: wi = wo = z on the narrowest GGX lobe (alpha = 1e-4, eta 1.5)
+    # is its peak, ks F0 D(1) / 4 with D(1) = 1/(pi alpha^2), plus kd/pi
+    f = np.asarray(out["ggx"][0])[1]  # alphas[0] x etas[1]
+    at_normal = (wi[:, 2] == 1) & (wo[:, 2] == 1)
+    want = 0.04 / (4 * math.pi * 1e-8) + 0.5 / math.pi
+    assert_allclose(f[at_normal], want, rtol=1e-5)

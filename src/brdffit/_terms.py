@@ -131,7 +131,10 @@ def ggx_d(
     den = (1.0 - c) * (1.0 + c) + c * c * a2
     ok = (c > 0) & (den > 0)  # den = 0 only for alpha = 0 at the normal
     den_safe = jnp.where(ok, den, 1.0)
-    return jnp.where(ok, a2 * _INV_PI / (den_safe * den_safe), 0.0)
+    # (alpha/den)^2/pi, not alpha^2/(pi den^2): the latter's gradient forms den^-4, which
+    # overflows float32 on the narrowest lobes (alpha = 1e-4 at the normal: den = 1e-8)
+    t = alpha / den_safe
+    return jnp.where(ok, t * t * _INV_PI, 0.0)
 
 
 def abc_d(
