@@ -107,6 +107,12 @@ def run(args) -> int:
     for c in sel.candidates:
         if not c.converged:
             print(f"brdffit select: {c.label} did not converge: {c.fit.message}", file=sys.stderr)
+        elif c.folds_converged < sel.folds:
+            print(
+                f"brdffit select: {c.label}: {sel.folds - c.folds_converged} of {sel.folds} "
+                "cross-validation folds did not converge (its held-out RMSE is doubtful)",
+                file=sys.stderr,
+            )
     if args.out:
         sel.to_json(args.out)
         print(f"wrote {args.out}")

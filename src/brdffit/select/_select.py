@@ -7,10 +7,12 @@ For each candidate (:mod:`brdffit.select._candidates`) the table is fitted
 and rendered in the scene beside the reference image, their difference measured as
 CIEDE2000 over the lit pixels (:func:`brdffit.fidelity`).
 
-**The choice.** Among the converged candidates whose 95th-percentile ΔE00 is at or below
-``threshold``, the one with the smallest measured cost. If none qualifies, the converged
-candidate with the smallest p95 is returned, and the selection says so
-(``Selection.qualified`` is False).
+**The choice.** Among the candidates whose fit on every sample converged, those whose
+95th-percentile ΔE00 is at or below ``threshold``; of them, the one with the smallest
+measured cost. If none qualifies, the converged candidate with the smallest p95 is
+returned, and the selection says so (``Selection.qualified`` is False). A fold fit that
+does not converge is counted in ``folds_converged``: it makes the held-out figure
+doubtful, not the candidate.
 
 **The reference image.** The measured table itself where it can be rendered (a
 :class:`brdffit.MerlTable`, given as ``samples`` or as ``reference``); otherwise the fit of
@@ -233,7 +235,8 @@ def select(
                 candidate=c,
                 fit=res,
                 cross_validation=cv,
-                converged=bool(cv.converged),
+                converged=bool(res.converged),
+                folds_converged=int(sum(f.converged for f in cv.fold_fits)),
                 k=k,
                 n=n,
                 rss=rss,

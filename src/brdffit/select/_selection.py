@@ -33,7 +33,8 @@ class CandidateResult:
         candidate: the :class:`~brdffit.select._candidates.Candidate`.
         fit: the :class:`brdffit.FitResult` on every sample.
         cross_validation: the :class:`brdffit.fit.CrossValidation`.
-        converged: the fit and every fold converged.
+        converged: the fit on every sample converged.
+        folds_converged: how many of the cross-validation's fold fits converged.
         k, n, rss: fitted numbers, residual count, weighted residual sum of squares.
         aic, bic, aicc: information criteria (REFERENCE §10).
         ns_per_sample: measured float32 evaluation cost.
@@ -56,6 +57,7 @@ class CandidateResult:
     aicc: float
     ns_per_sample: float
     terms: dict
+    folds_converged: int = 0
     seconds: float = 0.0
     delta_e_mean: float = math.nan
     delta_e_p95: float = math.nan
@@ -83,6 +85,7 @@ class CandidateResult:
             "label": self.label,
             "options": self.candidate.options(),
             "converged": bool(self.converged),
+            "folds_converged": int(self.folds_converged),
             "params": {k: _vec(v) for k, v in f.params.items()},
             "stderr": {k: _vec(v) for k, v in f.stderr.items()},
             "fixed": list(f.fixed),
