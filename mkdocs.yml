@@ -47,6 +47,7 @@ nav:
       - Samples per fit: benchmarks/fit_samples.md
       - Rendering trade-off: benchmarks/render_tradeoff.md
       - Start-up time: benchmarks/startup.md
+      - Explorer latency: benchmarks/explore_latency.md
       - Implementation measurements: benchmarks/notes.md
   - Design:
       - How the fitter works: design/fitter.md

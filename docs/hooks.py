@@ -1,7 +1,8 @@
 """mkdocs hooks: pages generated from the code, so that the docs cannot drift from it.
 
-- ``<!-- params NAME -->`` becomes the table of model NAME's declared parameters and static
-  options (:meth:`brdffit.AbstractBRDF.declared`, the dataclass fields marked static);
+- ``<!-- params NAME -->`` becomes model NAME's formula (the ``.. math::`` block of its class
+  docstring, so a formula is written once) and the table of its declared parameters and
+  static options (:meth:`brdffit.AbstractBRDF.declared`, the dataclass fields marked static);
 - ``<!-- cli -->`` becomes ``brdffit --help`` and every ``brdffit COMMAND --help``, from the
   parser the command line itself builds (:func:`brdffit.cli.build_parser`);
 - the notebooks in ``notebooks/`` are added to the site as ``notebooks/NAME.ipynb`` before
@@ -12,6 +13,7 @@ from __future__ import annotations
 
 import argparse
 import dataclasses
+import inspect
 import os
 import pathlib
 import re
@@ -47,9 +49,11 @@ def _params_table(name: str) -> str:
     import brdffit
 
     cls = brdffit.model_class(name)
-    rows = [
-        f"`brdffit.{cls.__name__}`, registered as `{name}`.",
-        "",
+    rows = [f"[`brdffit.{cls.__name__}`][brdffit.{cls.__name__}], registered as `{name}`:", ""]
+    math = _math(inspect.getdoc(cls) or "")
+    if math:
+        rows += ["$$", math, "$$", ""]
+    rows += [
         "| parameter | layout | default | model accepts | fit range | meaning |",
         "|---|---|---|---|---|---|",
     ]
@@ -79,3 +83,17 @@ def _cli_reference() -> str:
     for name, p in sub.choices.items():
         parts += [f"## `brdffit {name}`", "", "```text", p.format_help().rstrip(), "```", ""]
     return "\n".join(parts)
+
+
+def _math(doc: str) -> str:
+    """The body of the first ``.. math::`` block of a docstring, dedented."""
+    lines = doc.splitlines()
+    for i, line in enumerate(lines):
+        if line.strip().startswith(".. math::"):
+            body = [line.split("::", 1)[1].strip()]
+            for nxt in lines[i + 1 :]:
+                if nxt.strip() and not nxt.startswith(" "):
+                    break
+                body.append(nxt.strip())
+            return "\n".join(b for b in body if b).strip()
+    return ""

@@ -64,17 +64,14 @@ def _resolve(ident: str):
 
 @pytest.fixture(scope="module")
 def documented():
-    """``id`` of every object a ``:::`` directive renders, a module's members included."""
+    """``id`` of every object a ``:::`` directive names.
+
+    A module's directive does not count for its members: mkdocstrings does not render the
+    names a module re-exports from a private one, so each needs a directive of its own.
+    """
     idents = [m for f in sorted(API_DIR.glob("*.md")) for m in _DIRECTIVE.findall(f.read_text())]
     assert idents, f"no ::: directives in {API_DIR}"
-    ids = {}
-    for ident in idents:
-        obj = _resolve(ident)
-        ids[id(obj)] = ident
-        if isinstance(obj, types.ModuleType):  # a module page renders its public members
-            for n in _public(ident):
-                ids[id(getattr(obj, n))] = f"{ident}.{n}"
-    return ids
+    return {id(_resolve(ident)): ident for ident in idents}
 
 
 @pytest.fixture(scope="module")
