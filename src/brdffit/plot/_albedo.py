@@ -30,7 +30,7 @@ from ._sources import (
     material_of,
     n_channels_of,
 )
-from ._style import DEG, LINE_STYLES, channel_colours, finish, new_figure, pick_channels, title_of
+from ._style import DEG, LINE_STYLES, curve_colour, finish, new_figure, pick_channels, title_of
 
 #: Light elevations of the curve, degrees.
 THETA_I = np.linspace(0.0, 89.0, 90)
@@ -84,14 +84,14 @@ def albedo(*sources, theta_i=None, channel=None, labels=None, title=None, out=No
     data = albedo_data(*sources, theta_i=theta_i, channel=channel, labels=labels)
     fig = new_figure((5.2, 3.6), fig)
     ax = fig.subplots()
-    colours = channel_colours(data.channels)
+    colour = curve_colour(data.channels, data.drawn, len(data.curves))
     for j, c in enumerate(data.curves):
         for ch in data.drawn:
             name = f"{c.label} ({data.channels[ch]})" if len(data.drawn) > 1 else c.label
             ax.plot(
                 c.x,
                 c.y[:, ch],
-                color=colours[ch],
+                color=colour(j, ch),
                 ls=LINE_STYLES[j % len(LINE_STYLES)],
                 lw=1.3,
                 label=name,

@@ -41,6 +41,9 @@ N_THETA_D = 90
 PHI_D_TOL_DEG = 15.0
 #: Decades below the top of the colour scale that it shows.
 DECADES = 6.0
+#: Widest log10 ratio the ratio's colour scale spans (beyond it, the colour saturates):
+#: a lobe that underflows to 0 in one source would otherwise set a scale of 30 decades.
+RATIO_DECADES = 3.0
 
 
 @dataclass
@@ -194,7 +197,8 @@ def halfdiff_data(*sources, channel=None, tol: float = PHI_D_TOL_DEG, labels=Non
     ratios = [np.abs(p.y[np.isfinite(p.y)]) for p in data.panels if p.kind == "ratio"]
     ratios = np.concatenate(ratios) if ratios else np.array([])
     # the colour scale of the ratio: its 99th percentile, so one bad cell does not wash it out
-    data.ratio_limit = max(float(np.percentile(ratios, 99)), 0.05) if ratios.size else 1.0
+    limit = float(np.percentile(ratios, 99)) if ratios.size else 1.0
+    data.ratio_limit = min(max(limit, 0.05), RATIO_DECADES)
     return data
 
 

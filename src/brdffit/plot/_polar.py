@@ -18,7 +18,7 @@ from ._slice import (
     marker_sizes,
     slice_data,
 )
-from ._style import DEG, LINE_STYLES, MARKERS, SR, channel_colours, finish, new_figure
+from ._style import DEG, LINE_STYLES, MARKERS, SR, curve_colour, finish, new_figure
 
 
 def polar_data(
@@ -51,9 +51,9 @@ def polar(
     k = len(data.panels)
     fig = new_figure((4.0 * k + 0.4, 3.0), fig)
     axes = np.atleast_1d(fig.subplots(1, k, squeeze=False, subplot_kw={"projection": "polar"})[0])
-    colours = channel_colours(data.channels)
     lim = log_limits(data) if log else None
     for ax, panel in zip(axes, data.panels, strict=True):
+        colour = curve_colour(data.channels, data.drawn, len(panel.curves) + len(panel.points))
         ax.set_theta_zero_location("N")
         ax.set_theta_direction(-1)  # positive angles (mirror side) to the right
         ax.set_thetamin(-90)
@@ -63,7 +63,7 @@ def polar(
                 ax.plot(
                     np.radians(c.x),
                     c.y[:, ch],
-                    color=colours[ch],
+                    color=colour(j, ch),
                     lw=1.2,
                     ls=LINE_STYLES[j % len(LINE_STYLES)],
                 )
@@ -73,7 +73,7 @@ def polar(
                     np.radians(p.x),
                     p.y[:, ch],
                     s=marker_sizes(p.weight),
-                    color=colours[ch],
+                    color=colour(len(panel.curves) + j, ch),
                     alpha=0.55,
                     marker=MARKERS[j % len(MARKERS)],
                     edgecolors="none",
@@ -85,7 +85,10 @@ def polar(
             ax.set_rlim(*lim)
             ax.yaxis.set_major_locator(LogLocator(numticks=4))
         else:
+            from matplotlib.ticker import MaxNLocator
+
             ax.set_rlim(0, None)
+            ax.yaxis.set_major_locator(MaxNLocator(3))  # few radius labels: they share a line
         top = ax.get_rmax()
         ax.plot([np.radians(-panel.theta_i)] * 2, [ax.get_rmin(), top], color="0.55", lw=1.0)
         ax.set_title(f"θi = {panel.theta_i:g}° (light: grey ray)", fontsize=10)

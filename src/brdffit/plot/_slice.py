@@ -41,6 +41,7 @@ from ._style import (
     MARKERS,
     SR,
     channel_colours,
+    curve_colour,
     finish,
     new_figure,
     pick_channels,
@@ -208,15 +209,16 @@ def legend_handles(data: SliceData, panel: SlicePanel) -> list:
     """One entry per source (its line style or marker) and one per drawn channel (colour)."""
     from matplotlib.lines import Line2D
 
+    colour = source_colour(data, panel)
     handles = [
-        Line2D([], [], color="0.2", ls=LINE_STYLES[k % len(LINE_STYLES)], label=c.label)
+        Line2D([], [], color=colour(k), ls=LINE_STYLES[k % len(LINE_STYLES)], label=c.label)
         for k, c in enumerate(panel.curves)
     ]
     handles += [
         Line2D(
             [],
             [],
-            color="0.2",
+            color=colour(len(panel.curves) + k),
             ls="",
             marker=MARKERS[k % len(MARKERS)],
             ms=4,
@@ -230,6 +232,16 @@ def legend_handles(data: SliceData, panel: SlicePanel) -> list:
             Line2D([], [], color=colours[c], lw=3, label=str(data.channels[c])) for c in data.drawn
         ]
     return handles
+
+
+def source_colour(data: SliceData, panel: SlicePanel):
+    """``colour(k)`` of the k-th source's legend entry (curves first, then points): grey,
+    or the source's own colour where sources are told apart by colour."""
+    n = len(panel.curves) + len(panel.points)
+    pick = curve_colour(data.channels, data.drawn, n)
+    if len(data.drawn) == 1 and n > 1:
+        return lambda k: pick(k, data.drawn[0])
+    return lambda k: "0.2"
 
 
 def log_limits(data: SliceData):
@@ -278,13 +290,12 @@ def slice(  # the view's name in brdffit.plot (it shadows the builtin here only)
     k = len(data.panels)
     fig = new_figure((4.2 * k + 0.6, 3.8), fig)
     axes = np.atleast_1d(fig.subplots(1, k, sharey=True, squeeze=False)[0])
-    colours = channel_colours(data.channels)
     for ax, panel in zip(axes, data.panels, strict=True):
+        colour = curve_colour(data.channels, data.drawn, len(panel.curves) + len(panel.points))
         for j, c in enumerate(panel.curves):
             for ch in data.drawn:
-                ax.plot(
-                    c.x, c.y[:, ch], color=colours[ch], lw=1.2, ls=LINE_STYLES[j % len(LINE_STYLES)]
-                )
+                ls = LINE_STYLES[j % len(LINE_STYLES)]
+                ax.plot(c.x, c.y[:, ch], color=colour(j, ch), lw=1.2, ls=ls)
         for j, p in enumerate(panel.points):
             sizes = marker_sizes(p.weight)
             for ch in data.drawn:
@@ -292,7 +303,7 @@ def slice(  # the view's name in brdffit.plot (it shadows the builtin here only)
                     p.x,
                     p.y[:, ch],
                     s=sizes,
-                    color=colours[ch],
+                    color=colour(len(panel.curves) + j, ch),
                     alpha=0.55,
                     marker=MARKERS[j % len(MARKERS)],
                     edgecolors="none",

@@ -61,6 +61,20 @@ def channel_colours(channels) -> list:
     return [cmap(x) for x in np.linspace(0.0, 0.9, len(names))]
 
 
+def curve_colour(channels, drawn, n_sources: int):
+    """``colour(j, ch)``: the colour of source ``j``'s curve in channel ``ch``.
+
+    Each channel in its own colour; where one channel of several sources is drawn, each
+    source in its own colour instead (tab10), so that more sources than line styles
+    stay apart.
+    """
+    colours = channel_colours(channels)
+    if len(drawn) == 1 and n_sources > 1:
+        cycle = matplotlib.colormaps["tab10"].colors
+        return lambda j, ch: cycle[j % len(cycle)]
+    return lambda j, ch: colours[ch]
+
+
 def pick_channels(channels, channel) -> list[int]:
     """Indices of the channels a curve view draws: all for ``None`` or ``"all"``, else one.
 
@@ -137,6 +151,7 @@ __all__ = [
     "VALUE_CMAP",
     "channel_colours",
     "channel_weights",
+    "curve_colour",
     "finish",
     "new_figure",
     "pick_channels",
