@@ -15,10 +15,12 @@ $(STAMP): pyproject.toml
 demo: $(STAMP)
 	$(BIN)/brdffit demo
 
+# the docs build runs without -q: with it, mkdocs 1.6 does not count the warnings that
+# --strict turns into failures (a broken link passed)
 test: $(STAMP)
 	$(BIN)/ruff check .
 	$(BIN)/python -m pytest -q
-	NO_MKDOCS_2_WARNING=1 $(BIN)/mkdocs build --strict -q
+	NO_MKDOCS_2_WARNING=1 $(BIN)/mkdocs build --strict
 
 # the documentation site, into site/ (open site/index.html)
 docs: $(STAMP)

@@ -34,6 +34,7 @@ nav:
       - Plots and the explorer: plots.md
       - CLI reference: cli.md
   - Notebooks:
+      - notebooks/index.md
       - BRDF slices: notebooks/01_brdf_slices.ipynb
       - A fit, step by step: notebooks/02_fit_walkthrough.ipynb
       - Gouraud against Phong: notebooks/03_gouraud_vs_phong.ipynb
