@@ -38,18 +38,21 @@ def describe_model(model) -> str:
     if not dataclasses.is_dataclass(model):  # a plain callable
         return getattr(model, "__qualname__", type(model).__name__)
     parts = []
-    for field in dataclasses.fields(model):
-        value = getattr(model, field.name)
-        if isinstance(value, str):
-            parts.append(f"{field.name}={value!r}")
+    if callable(getattr(model, "values", None)) and callable(getattr(model, "options", None)):
+        items = {**model.values(), **model.options()}  # a brdffit model (a sum's, namespaced)
+    else:
+        items = {field.name: getattr(model, field.name) for field in dataclasses.fields(model)}
+    for name, value in items.items():
+        if isinstance(value, str | bool):
+            parts.append(f"{name}={value!r}")
             continue
         arr = np.asarray(value)
         if arr.size > 8:
-            parts.append(f"{field.name}=<{arr.dtype}{list(arr.shape)}>")
+            parts.append(f"{name}=<{arr.dtype}{list(arr.shape)}>")
         elif arr.ndim == 0:
-            parts.append(f"{field.name}={float(arr):.6g}")
+            parts.append(f"{name}={float(arr):.6g}")
         else:
-            parts.append(f"{field.name}=[{', '.join(f'{x:.6g}' for x in arr.ravel())}]")
+            parts.append(f"{name}=[{', '.join(f'{x:.6g}' for x in arr.ravel())}]")
     return f"{type(model).__name__}({', '.join(parts)})"
 
 

@@ -2,7 +2,7 @@
 
 import numpy as np
 import pytest
-from _fit_cases import max_rel_error, measure, ngan
+from _fit_cases import FAMILY, max_rel_error, measure, ngan
 from helpers import assert_allclose
 
 import brdffit
@@ -34,6 +34,25 @@ def test_other_models_recover(model):
     res = brdffit.fit(measure(model), model.name, multistart=1)
     assert res.converged, res.message
     assert max_rel_error(res, model) < RTOL
+
+
+@pytest.mark.parametrize("name", list(FAMILY))
+def test_family_recovers_from_the_default_starts(name, tmp_path):
+    # every model of the family through the one fitter, from its own data-driven start: a
+    # name (the registry's defaults) or, for Microfacet, a default model with the options
+    truth = FAMILY[name]
+    model = brdffit.Microfacet(**truth.options()) if name == "microfacet" else name
+    res = brdffit.fit(measure(truth), model, multistart=1)
+    assert res.converged, res.message
+    assert set(res.params) == set(truth.parameters())
+    assert max_rel_error(res, truth) < RTOL
+    # the fit's JSON rebuilds the same model (namespaced names for a sum)
+    path = tmp_path / "fit.json"
+    res.to_json(path)
+    back = brdffit.FitResult.from_json(path)
+    assert type(back.model) is type(truth) and back.model.options() == truth.options()
+    s = measure(truth)
+    assert_allclose(back.model(s.wi[:50], s.wo[:50]), res.model(s.wi[:50], s.wo[:50]), rtol=0)
 
 
 @pytest.mark.parametrize("solver", ["levenberg-marquardt", "dogleg"])
