@@ -38,6 +38,7 @@ nav:
       - BRDF slices: notebooks/01_brdf_slices.ipynb
       - A fit, step by step: notebooks/02_fit_walkthrough.ipynb
       - Gouraud against Phong: notebooks/03_gouraud_vs_phong.ipynb
+      - Real measurements: notebooks/04_real_measurements.ipynb
       - Model selection: notebooks/05_model_selection.ipynb
   - Benchmarks:
       - benchmarks/index.md
@@ -70,6 +71,7 @@ nav:
 
 exclude_docs: |
   hooks.py
+  griffe_rst.py
 
 hooks:
   - docs/hooks.py
@@ -86,7 +88,9 @@ plugins:
         python:
           paths: [src, .]
           options:
-            extensions: [griffe_sphinx]
+            extensions:
+              - griffe_sphinx
+              - docs/griffe_rst.py:RstToMarkdown
             docstring_style: google
             show_root_heading: true
             show_root_full_path: true
