@@ -1,11 +1,13 @@
 """The main job on an embedded default: synthesise a scan, fit it, render the fit beside the truth.
 
-1. A Cook-Torrance "truth" is built for a named material (gold by default): its
-   per-channel eta comes from the shipped material table, with roughness --m.
+1. A conductor "truth" is built for a named material (gold by default): Lambert (--kd)
+   plus --ks times Mitsuba 3's GGX ``roughconductor`` (separable Smith G, exact conductor
+   Fresnel) of roughness --m, with the material's per-channel complex index (n, k) from
+   the shipped spectral tables (``brdffit.material(name).n`` and ``.k``).
 2. data_synth measures it on a full-hemisphere rig (4 light positions x 18 x 36
    detector positions) plus a half-vector-dense set, with --noise relative noise.
-3. brdffit.fit recovers kd, ks, m and eta (Levenberg-Marquardt, cosine-weighted
-   metric, theta <= 80 deg) and writes the fit JSON.
+3. brdffit.fit recovers kd, alpha and (n, k) per channel (ks held at its true value) and
+   writes the fit JSON; the fitted (n, k) are printed beside the material's.
 4. The fitted and the true model are rendered on the default scene (Phong shading),
    written as EXR and sRGB PNG, with a truth | fit | relative-error sheet.
 
@@ -23,8 +25,12 @@ HELP = "synthesise, fit and render a named material (the main job, embedded defa
 
 def add_arguments(parser) -> None:
     parser.add_argument("--material", default="gold", help="named material (default: gold)")
-    parser.add_argument("--m", type=float, default=0.15, help="true roughness (default 0.15)")
-    parser.add_argument("--ks", type=float, default=1.0, help="true specular weight (default 1)")
+    parser.add_argument(
+        "--m", type=float, default=0.15, help="true GGX roughness alpha (default 0.15)"
+    )
+    parser.add_argument(
+        "--ks", type=float, default=1.0, help="true conductor lobe weight, held (default 1)"
+    )
     parser.add_argument("--kd", type=float, default=0.02, help="true diffuse albedo (default 0.02)")
     parser.add_argument("--noise", type=float, default=0.01, help="relative noise (default 0.01)")
     parser.add_argument("--seed", type=int, default=0, help="random seed (default 0)")
@@ -57,7 +63,11 @@ def run(args) -> int:
     out = lambda name: os.path.join(args.out_dir, name)  # noqa: E731
 
     mat = bf.material(args.material)
-    truth = bf.CookTorrance(kd=np.full(3, args.kd), ks=np.full(3, args.ks), m=args.m, eta=mat.eta)
+    conductor = {"distribution": "ggx", "shadowing": "smith-separable", "fresnel": "conductor"}
+    truth = bf.Microfacet(
+        kd=np.full(3, args.kd), ks=np.full(3, args.ks), alpha=args.m, eta=mat.n, k=mat.k,
+        **conductor,
+    )  # fmt: skip
 
     t0 = _step(f"synthesising a gonioreflectometer scan of {mat.name} ({mat.source})")
     rig = ds.hemisphere(theta_i_deg=(10, 30, 50, 70), n_theta_o=18, n_phi_o=36)
@@ -67,18 +77,19 @@ def run(args) -> int:
     bf.save(samples, out("scan.csv"))
     print(f"   {len(samples)} samples, {args.noise:.0%} noise ({time.perf_counter() - t0:.1f} s)")
 
-    # A metal's colour lives in eta (through F); with ks free as well, ks and eta
+    # A metal's colour lives in (n, k) (through F); with ks free as well, ks and F
     # trade off against each other, so the demo holds ks at its true value.
-    t0 = _step("fitting Cook-Torrance (kd, eta per channel, m shared; ks held at 1)")
-    result = bf.fit(
-        samples,
-        "cook-torrance",
-        per_channel=("eta",),
-        fixed={"ks": np.full(3, args.ks)},
-    )
+    t0 = _step(f"fitting a GGX conductor (kd, n, k per channel, alpha; ks held at {args.ks:g})")
+    result = bf.fit(samples, bf.Microfacet(**conductor), fixed={"ks": np.full(3, args.ks)})
     result.to_json(out("fit.json"))
     print(result.summary())
-    print(f"   truth: kd {args.kd:g}, ks {args.ks:g}, m {args.m:g}, eta {np.round(mat.eta, 4)}")
+    n_fit, k_fit = (np.asarray(result.params[p]) for p in ("eta", "k"))
+    print(f"   {'':10}{'r':>9}{'g':>9}{'b':>9}")
+    for label, row in (
+        ("n fitted", n_fit), ("n " + mat.name, mat.n), ("k fitted", k_fit), ("k " + mat.name, mat.k)
+    ):  # fmt: skip
+        print(f"   {label:<10}" + "".join(f"{v:9.4f}" for v in row))
+    print(f"   truth: kd {args.kd:g}, ks {args.ks:g}, alpha {args.m:g}")
 
     t0 = _step(f"rendering {args.size}x{args.size} spheres (Phong shading, default scene)")
     images = {}
@@ -93,7 +104,7 @@ def run(args) -> int:
         out("compare.png"),
         titles=("truth", "fit"),
         exposure=args.exposure,
-        suptitle=f"{mat.name}: synthetic truth vs fitted Cook-Torrance",
+        suptitle=f"{mat.name}: synthetic truth vs fitted GGX conductor",
     )
     print(f"   relative RMS image error {sheet['rel_rms']:.2e} ({time.perf_counter() - t0:.1f} s)")
 
