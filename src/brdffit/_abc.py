@@ -18,7 +18,7 @@ _IOR_F0 = (0.02, 0.05, 0.1, 0.3, 0.7)
 
 @register_model
 class ABC(AbstractBRDF):
-    r"""The ABC model: Lambert plus a V-cavity microfacet lobe with a heavy-tailed ``D``.
+    r"""The ABC model (Löw et al. 2012): Lambert plus a V-cavity lobe, D = A/(1 + B(1 - cos))^C.
 
     .. math::
         f = \frac{k_d}{\pi}

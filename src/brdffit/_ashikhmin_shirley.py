@@ -15,7 +15,7 @@ from ._terms import ashikhmin_shirley_diffuse, ashikhmin_shirley_specular
 
 @register_model
 class AshikhminShirley(AbstractBRDF):
-    r"""Ashikhmin-Shirley, isotropic (``n_u = n_v = n``): a normalised lobe and a coupled diffuse.
+    r"""Ashikhmin-Shirley 2000, isotropic: a normalised lobe (Schlick Rs) and a coupled diffuse Rd.
 
     .. math::
         f = \frac{n + 1}{8\pi}
@@ -34,7 +34,7 @@ class AshikhminShirley(AbstractBRDF):
 
     Reciprocal and finite. The diffuse albedo is ``Rd (1 - Rs)(1 - (1 - ci/2)^5)``; with
     ``Rs = 1`` the lobe's albedo at normal incidence is 0.70 (``n = 10``) and 0.96 (``n =
-    100``), so the model conserves energy in the range tested (``tests/test_models_family.py``).
+    100``), so the model conserves energy in the range tested (``tests/test_family.py``).
     The gradient is not smooth where ``ci = co`` (the max). ``f`` is affine in ``Rd`` alone:
     ``Rs`` scales the lobe and ``1 - Rs`` the diffuse term.
     """

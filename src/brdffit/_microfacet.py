@@ -274,7 +274,7 @@ class _MicrofacetLobe(AbstractBRDF):
 
 @register_model
 class Microfacet(_MicrofacetLobe):
-    r"""Lambert plus a microfacet lobe with any D x G x F (REFERENCE §7.3; module docstring).
+    r"""Lambert plus a microfacet lobe with any D x G x F, chosen by static options.
 
     .. math::
         f = \frac{k_d}{\pi} + k_s \frac{F\, D\, G}{4 \cos\theta_i \cos\theta_o}
@@ -388,7 +388,7 @@ def _active(fresnel: str, diffuse: bool) -> tuple[str, ...]:
 
 @register_model
 class GGX(_MicrofacetLobe):
-    r"""Lambert plus a GGX lobe with height-correlated Smith G and dielectric F (REFERENCE §7.3).
+    r"""Lambert plus a GGX lobe with height-correlated Smith G and dielectric Fresnel.
 
     .. math::
         f = \frac{k_d}{\pi}
@@ -421,7 +421,7 @@ class GGX(_MicrofacetLobe):
 
 @register_model
 class GGXConductor(_MicrofacetLobe):
-    r"""Mitsuba 3's ``roughconductor`` with ``distribution="ggx"``: a GGX conductor, no diffuse.
+    r"""Mitsuba 3's ``roughconductor`` with ``distribution="ggx"``: alpha, per-channel eta and k.
 
     .. math::
         f = \frac{F_c(\omega_o\cdot h; \eta, k)\, D_{GGX}(h; \alpha)\,

@@ -23,7 +23,7 @@ _KD_LEVELS = (0.6, 0.8, 0.9, 1.0, 1.1, 1.25)
 
 @register_model
 class OrenNayar(AbstractBRDF):
-    r"""Oren-Nayar rough diffuse reflection, full (with interreflection) or qualitative.
+    r"""Oren-Nayar 1994 rough diffuse: full (with interreflection) or qualitative; sigma in radians.
 
     .. math::
         f = \frac{k_d}{\pi}\Big(C_1 + c_p C_2 \tan b + (1 - |c_p|)\,C_3

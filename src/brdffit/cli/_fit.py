@@ -95,6 +95,10 @@ def model_help() -> str:
         doc = (brdffit.model_class(name).__doc__ or "").strip().splitlines()
         first = doc[0].replace("``", "") if doc else ""
         lines.append(f"  {name:<24}{first}")
+    lines.append(
+        f"  {'NAME+NAME+...':<24}a sum of lobes, e.g. lambert+ggx+ggx; parameters by lobe: "
+        "lambert.kd, ggx.alpha, ggx2.alpha"
+    )
     return "\n".join(lines)
 
 
@@ -117,8 +121,10 @@ def add_arguments(parser: argparse.ArgumentParser) -> None:
     parser.add_argument("tables", nargs="+", metavar="TABLE", help="measured table(s)")
     model = parser.add_argument_group("model and fit")
     model.add_argument(
-        "--model", default="cook-torrance", help="model name, listed below (default cook-torrance)"
-    )
+        "--model", default="cook-torrance",
+        help="model name, listed below, or names joined by '+' for a sum of lobes "
+        "(default cook-torrance)",
+    )  # fmt: skip
     model.add_argument(
         "--metric", choices=METRICS, default=None, help="residual metric (default: the fitter's)"
     )
@@ -126,12 +132,18 @@ def add_arguments(parser: argparse.ArgumentParser) -> None:
         "--solver", choices=_SOLVERS, default=None, help="least-squares solver (default LM)"
     )
     model.add_argument(
-        "--fresnel", choices=("dielectric", "schlick"), default=None,
-        help="Fresnel term of a Cook-Torrance model (default dielectric)",
+        "--fresnel", choices=("dielectric", "schlick", "conductor"), default=None,
+        help="Fresnel term of cook-torrance (dielectric, schlick) or microfacet (all three); "
+        "default dielectric",
     )  # fmt: skip
     model.add_argument(
-        "--distribution", choices=("beckmann", "phong"), default=None,
-        help="microfacet distribution of a Cook-Torrance model (default beckmann)",
+        "--distribution", choices=("beckmann", "phong", "ggx"), default=None,
+        help="microfacet distribution of cook-torrance (beckmann, phong; default beckmann) or "
+        "microfacet (all three; default ggx)",
+    )  # fmt: skip
+    model.add_argument(
+        "--shadowing", choices=("vcavity", "smith-separable", "smith-height-correlated"),
+        default=None, help="shadowing-masking G of microfacet (default smith-height-correlated)",
     )  # fmt: skip
     model.add_argument(
         "--fixed", type=_assignment, action="append", default=[], metavar="NAME=VALUE",

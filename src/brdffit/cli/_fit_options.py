@@ -109,9 +109,12 @@ def settings_from_args(args) -> Settings:
     """Check the options of ``args`` against the model and build the fit's arguments."""
     import brdffit
 
-    model_options = {
-        k: v for k, v in (("fresnel", args.fresnel), ("distribution", args.distribution)) if v
-    }
+    given = (
+        ("fresnel", args.fresnel),
+        ("distribution", args.distribution),
+        ("shadowing", getattr(args, "shadowing", None)),
+    )
+    model_options = {k: v for k, v in given if v}
     base, params = model_parameters(args.model, model_options)
     model = args.model
 
