@@ -422,3 +422,32 @@ def test_cayman_runs_through_select():
         for key in ("rmse_train", "rmse_heldout"):
             assert len(row[key]) == 3 and all(math.isfinite(x) and x > 0 for x in row[key])
         assert set(row["params"]) == set(row["stderr"])
+
+
+def test_an_obj_object_is_compared_on_the_phong_shaded_mesh(tmp_path):
+    from brdffit.select._mesh_fidelity import mesh_fidelity
+
+    ball = bf.icosphere(2)
+    v, f = np.asarray(ball.vertices), np.asarray(ball.faces)
+    text = "".join(f"v {a:.9f} {b:.9f} {c:.9f}\n" for a, b, c in v)
+    text += "".join(f"f {a + 1} {b + 1} {c + 1}\n" for a, b, c in f)
+    (tmp_path / "ball.obj").write_text(text)
+    spec = bf.read_scene(_write_scene(tmp_path, {"size": 32, "object": {"type": "obj",
+                                                                       "path": "ball.obj"}}))
+    assert spec.mesh is not None and spec.mesh.n_faces == len(f)
+    a, b = bf.Lambert(kd=[0.5, 0.5, 0.5]), bf.Lambert(kd=[0.5, 0.45, 0.5])
+    fid = mesh_fidelity(a, b, spec)
+    # independently: the Phong-shaded images, exposure from a's 99th-percentile Y over the
+    # pixels a lights, colour-science's CIE 2000
+    import colour
+
+    ia = np.asarray(bf.phong_shading(a, spec.mesh, spec.scene, size=32, dtype=np.float32), float)
+    ib = np.asarray(bf.phong_shading(b, spec.mesh, spec.scene, size=32, dtype=np.float32), float)
+    lit = ia[..., 1] > 0
+    with colour.domain_range_scale("reference"):
+        k = 0.8 / np.percentile(colour.RGB_to_XYZ(ia[lit], "sRGB")[:, 1], 99)
+    de = colour.delta_E(_lab(ia[lit] * k), _lab(ib[lit] * k), method="CIE 2000")
+    # the probe's lit mask drops pixels with n.l or n.v at or below 0.02 (a thin rim)
+    assert abs(fid.n_lit - lit.sum()) <= 0.05 * lit.sum()
+    assert math.isclose(fid.delta_e_p95, float(np.percentile(de, 95)), rel_tol=0.03)
+    assert fid.delta_e_p95 > 1.0  # a 10 % drop of green is visible

@@ -61,7 +61,10 @@ def pareto_figure(selection):
             ax.scatter(cost[i], err[i], s=220, facecolors="none", edgecolors="C3", linewidths=2,
                        zorder=3, label=f"chosen: {rows[i].label}")  # fmt: skip
         ax.set_xscale("log")
-        if all(e > 0 for e in err if np.isfinite(e)):
+        finite = [e for e in err if np.isfinite(e)]
+        if ax is axes[0]:  # ΔE00 spans 0 (the reference itself) to tens: linear below 0.1
+            ax.set_yscale("symlog", linthresh=0.1, linscale=0.5)
+        elif finite and min(finite) > 0:
             ax.set_yscale("log")
         ax.set_xlabel("eval cost, ns per sample (float32, measured)")
         ax.set_ylabel(ylabel)

@@ -1,0 +1,253 @@
+"""The speed/accuracy trade, measured side by side: dtype, samples per fit, term variants,
+the model ladder.
+
+Sections (each time against error, Pareto fronts in the PNGs):
+
+1. **dtype**: a GGX dielectric (kd (0.35, 0.25, 0.15), ks 0.8, alpha 0.15, eta 1.5) on
+   5,000 uniform direction pairs with 2 % relative noise, seeds 0-3, fitted in float64 and
+   float32: solve time (compilation apart), the largest relative error of alpha and eta,
+   convergence; and the float32/float64 evaluation cost (ns per sample).
+2. **samples per fit**: the same material at 100 to 100,000 samples (float64, seed 0):
+   solve time, parameter error and 3-fold held-out RMSE.
+3. **term variants**: a Microfacet (GGX, height-correlated Smith, dielectric F) measured
+   on 5,000 pairs, fitted with each variant that swaps one term (Schlick F; Beckmann or
+   Phong D; V-cavity or separable Smith G): measured eval cost against scene ΔE00 (the
+   fidelity scene: key light plus a grazing light), the true model as the reference.
+4. **the model ladder** (brdffit.select's default candidates) on the Cornell cayman.brdf
+   and on a MERL-format table written by data_synth (GGX conductor-like gold over a weak
+   diffuse base), 2,000 samples, 3 folds, the default scene at 64 pixels.
+
+Shading mode x tessellation x resolution is measured by benchmarks/render_tradeoff.py
+(results/render_tradeoff.md), and MERL sample counts up to a full table by
+benchmarks/fit_samples.py (results/fit_samples.md); this report links them.
+
+Writes benchmarks/results/tradeoff.md and tradeoff_*.png. Run:
+``python benchmarks/tradeoff.py`` (add ``--skip-ladder`` for sections 1-3 only).
+"""
+
+from __future__ import annotations
+
+import argparse
+import json
+import os
+import platform
+import sys
+import tempfile
+import time
+
+os.environ.setdefault(
+    "XLA_FLAGS", "--xla_cpu_multi_thread_eigen=false intra_op_parallelism_threads=1"
+)
+
+import jax  # noqa: E402
+
+jax.config.update("jax_enable_x64", True)
+import numpy as np  # noqa: E402
+
+import brdffit as bf  # noqa: E402
+import data_synth as ds  # noqa: E402
+from brdffit.fit import cross_validate  # noqa: E402
+from brdffit.select import ns_per_sample, pareto_front  # noqa: E402
+
+HERE = os.path.dirname(os.path.abspath(__file__))
+OUT = os.path.join(HERE, "results")
+TRUTH = bf.GGX(kd=[0.35, 0.25, 0.15], ks=[0.8, 0.8, 0.8], alpha=0.15, eta=1.5)
+
+
+def _table(n: int, seed: int, model=TRUTH, noise=0.02) -> bf.Samples:
+    return ds.synthesize(model, ds.uniform(n, seed=seed), noise=noise, seed=seed)
+
+
+def _param_error(res) -> float:
+    """Largest relative error of alpha and eta against the truth."""
+    p = res.params
+    return float(max(abs(float(p["alpha"]) / 0.15 - 1), abs(float(p["eta"]) / 1.5 - 1)))
+
+
+def _ns64(model, n=1 << 16, repeats=7) -> float:
+    """ns per sample in float64 (the counterpart of select's float32 measure)."""
+    rng = np.random.default_rng(0)
+    z = rng.uniform(0, 1, (2, n))
+    phi = rng.uniform(0, 2 * np.pi, (2, n))
+    r = np.sqrt(1 - z * z)
+    d = jax.numpy.asarray(np.stack([r * np.cos(phi), r * np.sin(phi), z], -1))
+    fn = jax.jit(lambda m, a, b: m(a, b))
+    for _ in range(2):
+        jax.block_until_ready(fn(model, d[0], d[1]))
+    best = np.inf
+    for _ in range(repeats):
+        t = time.perf_counter()
+        jax.block_until_ready(fn(model, d[0], d[1]))
+        best = min(best, time.perf_counter() - t)
+    return best / n * 1e9
+
+
+def dtype_section() -> dict:
+    rows = {"float64": [], "float32": []}
+    for seed in range(4):
+        s = _table(5000, seed)
+        for name, dt in (("float64", np.float64), ("float32", np.float32)):
+            res = bf.fit(s, "ggx", dtype=dt)
+            rows[name].append(
+                {"seconds": res.seconds, "compile": res.compile_seconds,
+                 "error": _param_error(res), "converged": bool(res.converged)}  # fmt: skip
+            )
+    fit = bf.fit(_table(5000, 0), "ggx")
+    return {
+        "fits": rows,
+        "ns32": ns_per_sample(fit.model),
+        "ns64": _ns64(fit.model),
+    }
+
+
+def samples_section() -> list:
+    out = []
+    for n in (100, 1_000, 10_000, 100_000):
+        s = _table(n, 0)
+        t = time.perf_counter()
+        cv = cross_validate(s, "ggx", folds=3)
+        wall = time.perf_counter() - t
+        out.append({
+            "n": n, "seconds": cv.fit.seconds, "compile": cv.fit.compile_seconds, "wall": wall,
+            "error": _param_error(cv.fit), "heldout": float(np.mean(cv.pooled_heldout)),
+            "train": float(np.mean(cv.fit.rmse_metric)), "converged": bool(cv.fit.converged),
+        })  # fmt: skip
+    return out
+
+
+VARIANTS = [
+    "microfacet",
+    "microfacet:fresnel=schlick",
+    "microfacet:distribution=beckmann",
+    "microfacet:distribution=phong",
+    "microfacet:shadowing=vcavity",
+    "microfacet:shadowing=smith-separable",
+]
+
+
+def terms_section():
+    truth = bf.Microfacet(kd=[0.2, 0.15, 0.1], ks=[0.8, 0.8, 0.8], alpha=0.2, eta=1.5)
+    s = _table(5000, 0, truth, noise=0.01)
+    sel = bf.select(s, VARIANTS, scene=bf.fidelity_scene(), reference=truth, folds=3, size=96)
+    return sel
+
+
+def ladder_section(tmp: str):
+    out = {}
+    cayman = bf.load(os.path.join(HERE, "..", "tests", "data", "cayman.brdf"))
+    out["cayman.brdf"] = bf.select(cayman, None, folds=3, size=64, n_samples=2000)
+    gold = bf.Microfacet(kd=[0.02, 0.015, 0.01], ks=[1.0, 0.78, 0.35], alpha=0.12, eta=1.8)
+    path = os.path.join(tmp, "synth_gold.binary")
+    ds.save(ds.synthesize(gold, ds.merl_grid(), noise=0.01, seed=0), path)
+    table = bf.load(path, table=True)
+    out["data_synth gold (MERL format)"] = bf.select(table, None, folds=3, size=64, n_samples=2000)
+    return out
+
+
+def _plot(name, xs, ys, labels, xlabel, ylabel, logy=True):
+    from brdffit.select._plot import _figure, save_png
+
+    fig = _figure(6.5, 4.5)
+    ax = fig.subplots()
+    front = pareto_front(xs, ys)
+    ax.plot([xs[i] for i in front], [ys[i] for i in front], "-", color="0.6", label="Pareto front")
+    ax.scatter(xs, ys)
+    for x, y, lab in zip(xs, ys, labels, strict=True):
+        ax.annotate(lab, (x, y), textcoords="offset points", xytext=(4, 4), fontsize=7)
+    ax.set_xscale("log")
+    if logy and min(ys) > 0:
+        ax.set_yscale("log")
+    ax.set_xlabel(xlabel)
+    ax.set_ylabel(ylabel)
+    ax.grid(True, which="both", alpha=0.3)
+    ax.legend(fontsize=8)
+    save_png(fig, os.path.join(OUT, name))
+
+
+def main(argv=None) -> int:
+    ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
+    ap.add_argument("--skip-ladder", action="store_true")
+    args = ap.parse_args(argv)
+    t0 = time.perf_counter()
+    lines = ["# The speed/accuracy trade", ""]
+    lines += [
+        f"Command: `python benchmarks/tradeoff.py{' --skip-ladder' if args.skip_ladder else ''}`."
+        f" Machine: {platform.machine()}, {os.cpu_count()} cores (shared with other jobs: "
+        "times are the fastest of repeats for eval costs, single runs for fits), one XLA "
+        f"thread, JAX {jax.__version__}, CPU.",
+        "",
+    ]
+
+    d = dtype_section()
+    print("dtype done", file=sys.stderr, flush=True)
+    lines += ["## 1. float32 against float64", "",
+              "GGX dielectric, 5,000 uniform pairs, 2 % noise, seeds 0-3; error is the largest "
+              "relative error of alpha and eta against the truth.", "",
+              "| dtype | median solve s | median compile s | median error | worst error | "
+              "converged |", "|---|---|---|---|---|---|"]  # fmt: skip
+    for name, rows in d["fits"].items():
+        lines.append(
+            f"| {name} | {np.median([r['seconds'] for r in rows]):.3f} | "
+            f"{np.median([r['compile'] for r in rows]):.1f} | "
+            f"{np.median([r['error'] for r in rows]):.2e} | {max(r['error'] for r in rows):.2e} | "
+            f"{sum(r['converged'] for r in rows)}/{len(rows)} |"
+        )
+    lines += ["", f"Eval of the fitted GGX, 65,536 pairs: float32 {d['ns32']:.2f} ns/sample, "
+              f"float64 {d['ns64']:.2f} ns/sample.", ""]  # fmt: skip
+
+    sm = samples_section()
+    print("samples done", file=sys.stderr, flush=True)
+    lines += ["## 2. Samples per fit", "",
+              "The same GGX, float64, 3-fold held-out RMSE (lightness residual, folds by "
+              "theta_i bands).", "",
+              "| samples | solve s | compile s | param error | train RMSE | held-out RMSE |",
+              "|---|---|---|---|---|---|"]  # fmt: skip
+    for r in sm:
+        lines.append(
+            f"| {r['n']:,} | {r['seconds']:.3f} | {r['compile']:.1f} | {r['error']:.2e} | "
+            f"{r['train']:.4g} | {r['heldout']:.4g} |"
+        )
+    _plot("tradeoff_samples.png", [r["seconds"] for r in sm], [r["error"] for r in sm],
+          [f"{r['n']:,}" for r in sm], "solve seconds", "parameter error")  # fmt: skip
+    lines += ["", "![samples](tradeoff_samples.png)", "",
+              "MERL tables up to every cell: results/fit_samples.md (the CLI's default of "
+              "100,000 cells comes from there).", ""]  # fmt: skip
+
+    sel = terms_section()
+    print("terms done", file=sys.stderr, flush=True)
+    lines += ["## 3. Term variants", "",
+              "Microfacet GGX + height-correlated Smith + dielectric F (the truth, also the "
+              "reference image); each row swaps one term and is refitted. Scene: the fidelity "
+              "scene (key light and a light 80° from the view axis), 96 px.", "",
+              "| variant | ns/sample (float32) | ΔE00 mean | ΔE00 p95 | held-out RMSE |",
+              "|---|---|---|---|---|"]  # fmt: skip
+    for c in sel.candidates:
+        lines.append(
+            f"| {c.label} | {c.ns_per_sample:.2f} | {c.delta_e_mean:.3g} | "
+            f"{c.delta_e_p95:.3g} | {float(np.mean(c.rmse_heldout)):.4g} |"
+        )
+    sel.plot(os.path.join(OUT, "tradeoff_terms.png"))
+    lines += ["", f"Choice at ΔE00 p95 <= 1: {sel.message}.", "",
+              "![terms](tradeoff_terms.png)", "",
+              "Shading mode × tessellation × resolution against `exact`: "
+              "results/render_tradeoff.md.", ""]  # fmt: skip
+
+    if not args.skip_ladder:
+        with tempfile.TemporaryDirectory() as tmp:
+            ladders = ladder_section(tmp)
+        for k, (name, s) in enumerate(ladders.items()):
+            png = f"tradeoff_ladder_{k}.png"
+            s.plot(os.path.join(OUT, png))
+            lines += [f"## 4.{k + 1} The model ladder on {name}", "", "```", s.table(), "```",
+                      "", f"![ladder]({png})", ""]  # fmt: skip
+            with open(os.path.join(OUT, f"tradeoff_ladder_{k}.json"), "w") as fh:
+                json.dump(s.to_dict(), fh, indent=1)
+    lines += [f"Total wall time {time.perf_counter() - t0:.0f} s.", ""]
+    with open(os.path.join(OUT, "tradeoff.md"), "w") as fh:
+        fh.write("\n".join(lines))
+    print("\n".join(lines))
+    return 0
+
+
+if __name__ == "__main__":
+    sys.exit(main())
