@@ -34,12 +34,8 @@ nav:
       - Plots and the explorer: plots.md
       - CLI reference: cli.md
   - Notebooks:
+      # every notebooks/*.ipynb is appended here by docs/hooks.py
       - notebooks/index.md
-      - BRDF slices: notebooks/01_brdf_slices.ipynb
-      - A fit, step by step: notebooks/02_fit_walkthrough.ipynb
-      - Gouraud against Phong: notebooks/03_gouraud_vs_phong.ipynb
-      - Real measurements: notebooks/04_real_measurements.ipynb
-      - Model selection: notebooks/05_model_selection.ipynb
   - Benchmarks:
       - benchmarks/index.md
       - Kernel throughput: benchmarks/eval_throughput.md

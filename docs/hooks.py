@@ -6,7 +6,10 @@
 - ``<!-- cli -->`` becomes ``brdffit --help`` and every ``brdffit COMMAND --help``, from the
   parser the command line itself builds (:func:`brdffit.cli.build_parser`);
 - the notebooks in ``notebooks/`` are added to the site as ``notebooks/NAME.ipynb`` before
-  mkdocs-jupyter converts them, so they are rendered from their committed sources.
+  mkdocs-jupyter converts them, so they are rendered from their committed sources; the
+  nav's "Notebooks" section lists every one of them after its index page, and
+  ``<!-- notebooks -->`` becomes a list of them with their titles, so that a notebook
+  added to ``notebooks/`` needs no edit here.
 """
 
 from __future__ import annotations
@@ -14,6 +17,7 @@ from __future__ import annotations
 import argparse
 import dataclasses
 import inspect
+import json
 import os
 import pathlib
 import re
@@ -24,11 +28,24 @@ from mkdocs.structure.files import File
 ROOT = pathlib.Path(__file__).resolve().parent.parent
 _PARAMS = re.compile(r"<!-- params ([a-z0-9-]+) -->")
 _CLI = "<!-- cli -->"
+_NOTEBOOKS = "<!-- notebooks -->"
+
+
+def _notebooks() -> list[pathlib.Path]:
+    return sorted((ROOT / "notebooks").glob("*.ipynb"))
+
+
+def on_config(config):
+    for entry in config["nav"] or []:
+        if isinstance(entry, dict) and "Notebooks" in entry:
+            pages = [p for p in entry["Notebooks"] if not str(p).endswith(".ipynb")]
+            entry["Notebooks"] = pages + [f"notebooks/{p.name}" for p in _notebooks()]
+    return config
 
 
 @event_priority(100)  # before mkdocs-jupyter's on_files picks the notebooks up
 def on_files(files, config):
-    for path in sorted((ROOT / "notebooks").glob("*.ipynb")):
+    for path in _notebooks():
         uri = f"notebooks/{path.name}"
         if files.get_file_from_path(uri) is None:
             files.append(
@@ -42,7 +59,23 @@ def on_page_markdown(markdown, page, config, files):
         markdown = _PARAMS.sub(lambda m: _params_table(m.group(1)), markdown)
     if _CLI in markdown:
         markdown = markdown.replace(_CLI, _cli_reference())
+    if _NOTEBOOKS in markdown:
+        markdown = markdown.replace(_NOTEBOOKS, _notebook_list())
     return markdown
+
+
+def _notebook_list() -> str:
+    """``- [title](NAME.ipynb): first sentence`` for each notebook, from its first cell."""
+    lines = []
+    for path in _notebooks():
+        cells = json.loads(path.read_text())["cells"]
+        text = "".join(cells[0]["source"]) if cells and cells[0]["cell_type"] == "markdown" else ""
+        head, _, rest = text.partition("\n")
+        title = head.lstrip("# ").strip() if head.startswith("#") else path.stem
+        paragraph = rest.strip().split("\n\n")[0]
+        first = " ".join(paragraph.split()).split(". ")[0].rstrip(".:")
+        lines.append(f"- [{title}]({path.name})" + (f": {first}." if first else ""))
+    return "\n".join(lines)
 
 
 def _params_table(name: str) -> str:
