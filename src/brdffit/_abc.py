@@ -2,6 +2,8 @@ r"""The ABC model of Löw, Kronander, Ynnerman & Unger (TOG 2012; REFERENCE §7.
 
 from __future__ import annotations
 
+import csv
+from importlib import resources
 from typing import ClassVar
 
 import numpy as np
@@ -83,6 +85,26 @@ class ABC(AbstractBRDF):
     )
     name: ClassVar[str] = "abc"
     channels_independent: ClassVar[bool] = True
+
+    @classmethod
+    def low2012(cls) -> dict[str, ABC]:
+        """The published fits of the 16 development MERL materials (Löw et al. 2012), by name.
+
+        From ``brdffit/data/low2012_abc_dev16.csv`` (dj_brdf's ``abc::s_data``, values
+        unchanged): ``kD`` and ``A`` per channel, ``B``, ``C`` and ``ior`` shared, in this
+        model's form exactly (dj_brdf evaluates them as :meth:`evaluate` does).
+        """
+        text = resources.files("brdffit").joinpath("data", "low2012_abc_dev16.csv").read_text()
+        out = {}
+        for row in csv.DictReader(text.splitlines()):
+            out[row["name"]] = cls(
+                kd=np.array([float(row[f"kD_{c}"]) for c in "rgb"]),
+                a=np.array([float(row[f"A_{c}"]) for c in "rgb"]),
+                b=float(row["B"]),
+                c=float(row["C"]),
+                ior=float(row["ior"]),
+            )
+        return out
 
     def evaluate(self, g: Geometry) -> Array:
         # D without A, V-cavity shadowing/masking and the pi ci co denominator, shared
