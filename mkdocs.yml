@@ -37,16 +37,8 @@ nav:
       # every notebooks/*.ipynb is appended here by docs/hooks.py
       - notebooks/index.md
   - Benchmarks:
+      # a page per benchmarks/results/*.md is appended here by docs/hooks.py
       - benchmarks/index.md
-      - Kernel throughput: benchmarks/eval_throughput.md
-      - File reading and writing: benchmarks/io_speed.md
-      - Fit speed: benchmarks/fit_speed.md
-      - Fit acceptance: benchmarks/fit_acceptance.md
-      - Samples per fit: benchmarks/fit_samples.md
-      - Rendering trade-off: benchmarks/render_tradeoff.md
-      - Start-up time: benchmarks/startup.md
-      - Explorer latency: benchmarks/explore_latency.md
-      - Implementation measurements: benchmarks/notes.md
   - Design:
       - How the fitter works: design/fitter.md
       - Decisions: design/decisions.md

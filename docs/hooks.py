@@ -9,7 +9,11 @@
   mkdocs-jupyter converts them, so they are rendered from their committed sources; the
   nav's "Notebooks" section lists every one of them after its index page, and
   ``<!-- notebooks -->`` becomes a list of them with their titles, so that a notebook
-  added to ``notebooks/`` needs no edit here.
+  added to ``notebooks/`` needs no edit here;
+- each ``benchmarks/results/NAME.md`` becomes the page ``benchmarks/NAME.md``, which
+  includes the file itself (``pymdownx.snippets``: no number is copied), listed in the
+  nav's "Benchmarks" section after its index, and ``<!-- benchmarks -->`` becomes the
+  list of them with their titles.
 """
 
 from __future__ import annotations
@@ -35,11 +39,22 @@ def _notebooks() -> list[pathlib.Path]:
     return sorted((ROOT / "notebooks").glob("*.ipynb"))
 
 
+_BENCHMARKS = "<!-- benchmarks -->"
+
+
+def _results() -> list[pathlib.Path]:
+    return sorted((ROOT / "benchmarks" / "results").glob("*.md"))
+
+
 def on_config(config):
     for entry in config["nav"] or []:
         if isinstance(entry, dict) and "Notebooks" in entry:
             pages = [p for p in entry["Notebooks"] if not str(p).endswith(".ipynb")]
             entry["Notebooks"] = pages + [f"notebooks/{p.name}" for p in _notebooks()]
+        if isinstance(entry, dict) and "Benchmarks" in entry:
+            entry["Benchmarks"] = list(entry["Benchmarks"]) + [
+                f"benchmarks/{p.name}" for p in _results()
+            ]
     return config
 
 
@@ -51,6 +66,11 @@ def on_files(files, config):
             files.append(
                 File(uri, str(ROOT), config["site_dir"], config["use_directory_urls"])
             )
+    for path in _results():
+        uri = f"benchmarks/{path.name}"
+        if files.get_file_from_path(uri) is None:
+            snippet = f'--8<-- "benchmarks/results/{path.name}"\n'
+            files.append(File.generated(config, uri, content=snippet))
     return files
 
 
@@ -61,7 +81,19 @@ def on_page_markdown(markdown, page, config, files):
         markdown = markdown.replace(_CLI, _cli_reference())
     if _NOTEBOOKS in markdown:
         markdown = markdown.replace(_NOTEBOOKS, _notebook_list())
+    if _BENCHMARKS in markdown:
+        markdown = markdown.replace(_BENCHMARKS, _benchmark_list())
     return markdown
+
+
+def _benchmark_list() -> str:
+    """``| [title](NAME.md) | `benchmarks/results/NAME.md` |`` for each result file."""
+    rows = ["| page | file |", "|---|---|"]
+    for path in _results():
+        head = path.read_text().lstrip().partition("\n")[0]
+        title = head.lstrip("# ").strip() if head.startswith("#") else path.stem
+        rows.append(f"| [{title}]({path.name}) | `benchmarks/results/{path.name}` |")
+    return "\n".join(rows)
 
 
 def _notebook_list() -> str:

@@ -9,7 +9,7 @@ module below that do not start with ``_`` and are not modules. Each must
   under any path that leads to the same object (``brdffit.load`` is ``brdffit.io.load``).
 
 ``make test`` then builds the site with ``mkdocs build --strict``, which fails on a broken
-link or anchor, on a page that is not in the nav, and on a snippet file that is missing.
+link or anchor and on a page that is not in the nav.
 """
 
 from __future__ import annotations
@@ -113,3 +113,4 @@ def test_api_directives_resolve():
                 _resolve(ident)
             except (ImportError, AttributeError) as err:
                 pytest.fail(f"{f.relative_to(ROOT)}: ::: {ident} does not resolve ({err})")
+
