@@ -208,6 +208,10 @@ def test_reported_figures_agree_with_independent_computations(ggx_selections):
         assert math.isclose(c.aic, n * math.log(rss / n) + 2 * k, rel_tol=1e-6)
         assert math.isclose(c.bic, n * math.log(rss / n) + k * math.log(n), rel_tol=1e-6)
         assert np.all(np.asarray(c.rmse_heldout) >= 0.9 * np.asarray(c.rmse_train))
+    # chosen again at a loose threshold: everything qualifies and the cheapest wins
+    loose = sel.with_threshold(1e3)
+    assert loose.chosen.label == "lambert" and sel.chosen.label == "ggx"
+    assert min(c.ns_per_sample for c in loose.candidates) == loose.chosen.ns_per_sample
     d = sel.to_dict()
     json.dumps(d)  # JSON-ready
     assert d["chosen"] == sel.chosen.label and d["threshold"] == 1.0

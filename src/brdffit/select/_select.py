@@ -40,8 +40,8 @@ from ..fit import DEFAULT_METRIC, cross_validate
 from ..render import Scene, SceneSpec, default_scene, fidelity
 from ._candidates import parse_candidates
 from ._cost import ns_per_sample
-from ._selection import CandidateResult, Selection
-from ._terms import dropped_terms, model_terms, union_terms
+from ._selection import CandidateResult, Selection, choose
+from ._terms import model_terms
 
 __all__ = ["select", "table_samples", "scene_spec", "DEFAULT_SAMPLES", "DEFAULT_SIZE"]
 
@@ -260,28 +260,8 @@ def select(
         row.fidelity = fid
         row.delta_e_mean = fid.delta_e_mean
         row.delta_e_p95 = fid.delta_e_p95
-        row.qualifies = bool(row.converged and fid.delta_e_p95 <= threshold)
 
-    ok = [i for i, r in enumerate(rows) if r.qualifies]
-    converged = [i for i, r in enumerate(rows) if r.converged]
-    if ok:
-        chosen = min(ok, key=lambda i: (rows[i].ns_per_sample, i))
-        message = (
-            f"{rows[chosen].candidate.label} is the cheapest candidate with scene ΔE00 p95 "
-            f"{rows[chosen].delta_e_p95:.3g} <= {threshold:g}"
-        )
-    elif converged:
-        chosen = min(converged, key=lambda i: (rows[i].delta_e_p95, i))
-        message = (
-            f"no candidate reaches ΔE00 p95 <= {threshold:g}; the best is "
-            f"{rows[chosen].candidate.label} at {rows[chosen].delta_e_p95:.3g}"
-        )
-    else:
-        chosen = None
-        message = "no candidate converged; none can be chosen"
-    dropped = []
-    if chosen is not None:
-        dropped = dropped_terms(rows[chosen].terms, union_terms([r.terms for r in rows]))
+    chosen, ok, message, dropped = choose(rows, float(threshold))
     return Selection(
         candidates=rows,
         chosen_index=chosen,

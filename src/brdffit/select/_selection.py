@@ -10,8 +10,9 @@ import numpy as np
 
 from .._atomic import atomic_open
 from ._candidates import Candidate
+from ._terms import dropped_terms, union_terms
 
-__all__ = ["CandidateResult", "Selection"]
+__all__ = ["CandidateResult", "Selection", "choose"]
 
 
 def _num(x) -> float | None:
@@ -109,6 +110,37 @@ class CandidateResult:
         }
 
 
+def choose(rows: list, threshold: float):
+    """``(chosen index or None, qualified, message, dropped terms)`` among ``rows``.
+
+    Sets each row's ``qualifies`` (converged and ``delta_e_p95 <= threshold``); the choice
+    is the cheapest qualifying row by measured cost, else the converged row with the
+    smallest p95 (not qualified), else none.
+    """
+    for r in rows:
+        r.qualifies = bool(r.converged and r.delta_e_p95 <= threshold)
+    ok = [i for i, r in enumerate(rows) if r.qualifies]
+    converged = [i for i, r in enumerate(rows) if r.converged]
+    if ok:
+        chosen = min(ok, key=lambda i: (rows[i].ns_per_sample, i))
+        message = (
+            f"{rows[chosen].label} is the cheapest candidate with scene ΔE00 p95 "
+            f"{rows[chosen].delta_e_p95:.3g} <= {threshold:g}"
+        )
+    elif converged:
+        chosen = min(converged, key=lambda i: (rows[i].delta_e_p95, i))
+        message = (
+            f"no candidate reaches ΔE00 p95 <= {threshold:g}; the best is "
+            f"{rows[chosen].label} at {rows[chosen].delta_e_p95:.3g}"
+        )
+    else:
+        chosen, message = None, "no candidate converged; none can be chosen"
+    dropped = []
+    if chosen is not None:
+        dropped = dropped_terms(rows[chosen].terms, union_terms([r.terms for r in rows]))
+    return chosen, bool(ok), message, dropped
+
+
 @dataclass(eq=False)
 class Selection:
     """What :func:`brdffit.select` found.
@@ -150,6 +182,20 @@ class Selection:
     def model(self):
         """The chosen fitted model (``None`` if none converged)."""
         return None if self.chosen is None else self.chosen.fit.model
+
+    def with_threshold(self, threshold: float) -> Selection:
+        """The same candidates and figures, chosen again at another ``threshold`` (no fit
+        and no render is repeated)."""
+        import copy
+        import dataclasses
+
+        if not (isinstance(threshold, int | float) and math.isfinite(threshold) and threshold > 0):
+            raise ValueError(f"`with_threshold(threshold)` must be > 0, got {threshold!r}.")
+        rows = [copy.copy(r) for r in self.candidates]
+        chosen, ok, message, dropped = choose(rows, float(threshold))
+        return dataclasses.replace(self, candidates=rows, chosen_index=chosen,
+                                   threshold=float(threshold), qualified=ok, message=message,
+                                   dropped=dropped)  # fmt: skip
 
     def __getitem__(self, label: str) -> CandidateResult:
         for c in self.candidates:
