@@ -476,3 +476,23 @@ def test_registry_names():
     assert want <= names
     for name in want:
         assert bf.model_class(name)().name == name
+
+
+def test_published_abc_fits_reproduce_the_formula():
+    # Löw et al. 2012's fits (dj_brdf's values) through bf.ABC against REFERENCE §7.6 in numpy
+    fits = bf.ABC.low2012()
+    assert len(fits) == 16 and "gold-paint" in fits
+    wi, wo = _upper_pairs(40, 11)
+    h = (wi + wo) / np.linalg.norm(wi + wo, axis=-1, keepdims=True)
+    ch, cd = h[:, 2], np.sum(wi * h, -1)
+    ci, co = wi[:, 2], wo[:, 2]
+    gv = np.minimum(1.0, np.minimum(2 * ch * ci / cd, 2 * ch * co / cd))
+    for name, model in fits.items():
+        p = model.values()
+        g = np.sqrt(p["ior"] ** 2 + cd**2 - 1)
+        fr = 0.5 * (g - cd) ** 2 / (g + cd) ** 2 * (
+            1 + ((cd * (g + cd) - 1) / (cd * (g - cd) + 1)) ** 2
+        )
+        d = p["a"][None] / (1 + p["b"] * (1 - ch[:, None])) ** p["c"]
+        want = p["kd"][None] / np.pi + (fr * gv / (np.pi * ci * co))[:, None] * d
+        assert_allclose(evaluate(model, wi, wo), want, rtol=1e-10, err_msg=name)
