@@ -35,6 +35,8 @@ def models():
         ("lambert", bf.Lambert(RGB([0.2, 0.5, 0.7]))),
         ("oren-nayar sigma=0.3", bf.OrenNayar(RGB([0.2, 0.5, 0.7]), 0.3)),
         ("ggx-conductor gold alpha=0.2", bf.GGXConductor(0.2, GOLD_N, GOLD_K)),
+        ("the demo's gold: kd=0.02 + ggx separable conductor ks=1 alpha=0.2",
+         bf.Microfacet(0.02, 1.0, 0.2, GOLD_N, GOLD_K, fresnel="conductor", **sep)),
         ("microfacet ggx height-correlated conductor gold alpha=0.2",
          bf.Microfacet(None, 1.0, 0.2, GOLD_N, GOLD_K, fresnel="conductor", diffuse=False)),
         ("microfacet ggx height-correlated schlick F0 gold, ks=1",

@@ -120,13 +120,19 @@ def _stated_vs_mitsuba(model):
     [
         bf.GGX(RGB([0.2, 0.3, 0.4]), 0.5, 0.2, 1.5),  # height-correlated G
         bf.CookTorrance(RGB([0.1, 0.2, 0.3]), RGB([0.5, 0.4, 0.3]), 0.25, 1.5),  # V-cavity G
+        # the demo's gold: kd + ks = 1.02 does not fit in a blend of reflectances <= 1
+        bf.Microfacet(
+            0.02, 1.0, 0.2, RGB([0.18, 0.42, 1.37]), RGB([3.42, 2.35, 1.77]),
+            shadowing="smith-separable", fresnel="conductor",
+        ),
     ],
-    ids=["ggx", "cook-torrance"],
+    ids=["ggx", "cook-torrance", "kd+ks>1"],
 )
 def test_approximate_mitsuba_export_states_the_difference_mitsuba_measures(model):
     out, by_mitsuba = _stated_vs_mitsuba(model)
     assert not out.exact
-    assert "measured RMS difference" in out.warning() and "G" in out.warning()
+    assert "measured RMS difference" in out.warning()
+    assert " G " in out.warning() or "add up to 1.02 > 1" in out.warning()
     assert np.all(out.measured.relative > 1e-3)  # a real difference, not rounding
     # the stated number is the one Mitsuba's own evaluation gives, to its float32 precision
     np.testing.assert_allclose(out.measured.rms, by_mitsuba.rms, rtol=1e-4)
@@ -152,7 +158,6 @@ def test_to_mitsuba_warns_only_when_approximate(tmp_path):
         (bf.OrenNayar(0.5, 0.3), "mitsuba", "Oren-Nayar .* sigma = 0"),
         (bf.Phong(0.3, 0.5, 20.0), "mitsuba", "'phong' has no Mitsuba 3 equivalent"),
         (bf.ABC(), "pbrt", "'abc' has no pbrt-v4 equivalent"),
-        (bf.CookTorrance(0.5, 0.8, 0.2, 1.5), "mitsuba", r"add up to 1.3 > 1"),
         (bf.CookTorrance(0.1, 0.5, 0.2, 1.5), "gltf", "glTF's D is GGX"),
         (bf.CookTorrance(0.1, 0.5, 0.2, 1.5), "pbrt", "Trowbridge-Reitz"),
         (bf.GGX(0.1, RGB([0.5, 0.4, 0.3]), 0.2, 1.5), "pbrt", "no scale"),
@@ -161,6 +166,19 @@ def test_to_mitsuba_warns_only_when_approximate(tmp_path):
 def test_no_equivalent_is_refused_with_the_difference(model, target, match):
     with pytest.raises(ValueError, match=match):
         export.export(model, target)
+
+
+@pytest.mark.parametrize("target", ["mitsuba", "pbrt"])
+def test_weights_past_one_export_the_closest_of_the_candidates(target):
+    model = bf.GGX(0.5, 0.8, 0.2, 1.5)  # kd + ks = 1.3: no mix of reflectances <= 1 holds it
+    out = export.export(model, target)
+    assert "add up to 1.3 > 1" in out.warning()
+    module = {"mitsuba": export._mitsuba, "pbrt": export._pbrt}[target]
+    options = module.candidates(model)
+    assert len(options) >= 2  # every term scaled by 1/1.3, or one term shrunk
+    errors = [np.mean(export.measure(model, target, m).relative) for m, _ in options]
+    assert np.mean(out.measured.relative) == pytest.approx(min(errors))
+    assert max(errors) > 1.05 * min(errors)  # the choice matters
 
 
 def test_oren_nayar_at_sigma_zero_is_lambert_exactly():

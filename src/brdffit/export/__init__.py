@@ -10,7 +10,8 @@ raises ``ValueError`` naming the difference. The exact cases (REFERENCE §8):
 
 - Mitsuba 3: Lambert (``diffuse``); a GGX or Beckmann lobe with separable Smith G (Walter's G1
   for Beckmann) and a dielectric or conductor F, e.g. ``ggx-conductor`` (``roughconductor``);
-  Lambert plus such lobes whose largest weights add up to at most 1 (``blendbsdf``).
+  Lambert plus such lobes whose largest weights add up to at most 1 (``blendbsdf``; past 1,
+  the closest blend scales a term down).
 - pbrt-v4: Lambert (``diffuse``); GGX lobes with the height-correlated G and a dielectric or
   conductor F whose weight is one value for every channel (``conductor``, ``mix``), per
   wavelength (pbrt upsamples RGB values to spectra).
@@ -32,7 +33,12 @@ from ._measure import Difference, difference
 #: The export targets, for ``export(to=...)`` and ``brdffit export --to``.
 TARGETS = ("mitsuba", "pbrt", "gltf")
 
-_BUILD = {"mitsuba": _mitsuba.bsdf, "pbrt": _pbrt.material, "gltf": _gltf.document}
+#: Each target's candidate materials, ``[(material, differences), ...]``.
+_BUILD = {
+    "mitsuba": _mitsuba.candidates,
+    "pbrt": _pbrt.candidates,
+    "gltf": lambda model: [_gltf.document(model)],
+}
 _EVALUATE = {"mitsuba": _mitsuba.evaluate, "pbrt": _pbrt.evaluate, "gltf": _gltf.evaluate}
 _NAMES = {"mitsuba": "Mitsuba 3", "pbrt": "pbrt-v4", "gltf": "glTF 2.0"}
 
@@ -40,16 +46,23 @@ _NAMES = {"mitsuba": "Mitsuba 3", "pbrt": "pbrt-v4", "gltf": "glTF 2.0"}
 def export(model, to: str) -> Exported:
     """The model as a material of the renderer ``to`` (one of :data:`TARGETS`).
 
-    Raises ``ValueError`` for an unknown target, or when the renderer has no equivalent
-    (the message names the difference).
+    Where the renderer's material cannot hold the model exactly and there are several
+    closest equivalents (the weights of a blend, for one), each is measured and the one
+    with the smallest mean relative difference is returned. Raises ``ValueError`` for an
+    unknown target, or when the renderer has no equivalent (the message names the
+    difference).
     """
     if to not in TARGETS:
         raise ValueError(f"unknown export target {to!r}; known: {', '.join(TARGETS)}.")
     try:
-        material, diffs = _BUILD[to](model)
+        options = _BUILD[to](model)
     except Unsupported as err:
         raise ValueError(f"model {model.name!r} has no {_NAMES[to]} equivalent: {err}.") from None
-    measured = measure(model, to, material)
+    scored = []
+    for material, diffs in options:  # one, or several approximations: keep the closest
+        measured = measure(model, to, material)
+        scored.append((float(np.mean(measured.relative)), material, diffs, measured))
+    _, material, diffs, measured = min(scored, key=lambda t: t[0])
     notes = ()
     if to == "pbrt":
         notes = ("pbrt-v4 renders spectrally and turns rgb values into smooth spectra",)

@@ -85,42 +85,78 @@ def _weight(p) -> np.ndarray:
     return p.kd if isinstance(p, Diffuse) else p.scale
 
 
-def bsdf(model) -> tuple[dict, list[str]]:
-    """``(load_dict dict, differences)`` of the model; raises :class:`Unsupported`."""
-    ps, c = parts(model)
-    if not ps:
-        return {"type": "diffuse", "reflectance": 0.0}, []
-    peaks = np.array([float(np.max(_weight(p))) for p in ps])
-    total = float(np.sum(peaks))
-    if len(ps) == 1:
-        w = np.array([1.0])
-        if peaks[0] > 1.0:
-            raise Unsupported(
-                f"its weight reaches {peaks[0]:.6g} > 1: Mitsuba's reflectances are at most 1"
-            )
-    else:
-        if total > 1.0 + 1e-12:
-            weights = ", ".join(f"{x:.4g}" for x in peaks)
-            raise Unsupported(
-                f"its terms' largest weights (kd, ks) add up to {total:.6g} > 1 ({weights}): "
-                "Mitsuba's blendbsdf mixes BSDFs whose reflectances are at most 1"
-            )
-        w = peaks / total
+def _kind(p) -> str:
+    return "diffuse term" if isinstance(p, Diffuse) else f"{p.distribution} lobe"
+
+
+def _tree(ps, w: np.ndarray, scales: np.ndarray) -> tuple[dict, list[str]]:
+    """The blend of the terms ``ps`` with weights ``w`` (adding up to 1), term ``j`` scaled
+    by ``scales[j]``: its reflectance is ``scales[j] * weight_j / w[j]`` (at most 1)."""
     diffs: list[str] = []
-    dicts = []
-    for p, wj in zip(ps, w, strict=True):
-        refl = np.minimum(_weight(p) / wj, 1.0)  # at most 1: the rounding of w = m/M
+    items = []
+    for p, wj, sj in zip(ps, w, scales, strict=True):
+        if wj <= 0.0:
+            continue
+        refl = np.minimum(sj * _weight(p) / wj, 1.0)  # at most 1: the rounding of w = m/M
         if isinstance(p, Diffuse):
-            dicts.append({"type": "diffuse", "reflectance": _value(refl)})
+            items.append((wj, {"type": "diffuse", "reflectance": _value(refl)}))
         else:
             d, di = _lobe(p, refl)
-            dicts.append(d)
+            items.append((wj, d))
             diffs += [x for x in di if x not in diffs]
-    out, acc = dicts[0], w[0]
-    for d, wj in zip(dicts[1:], w[1:], strict=True):
+    (acc, out), rest = items[0], items[1:]
+    for wj, d in rest:
         acc += wj
         out = {"type": "blendbsdf", "weight": float(wj / acc), "bsdf_0": out, "bsdf_1": d}
     return out, diffs
+
+
+def candidates(model) -> list[tuple[dict, list[str]]]:
+    """``[(load_dict dict, differences), ...]``: the exact blend where the terms fit in one,
+    else the candidates that :func:`brdffit.export.export` measures to pick the closest.
+
+    A blend holds terms whose largest weights ``m_j`` add up to ``M <= 1``. Past that the
+    candidates scale every term by ``1/M``, or one term ``j`` by ``(1 - sum of the others)
+    / m_j`` (dropping it at 0) with the others exact. Raises :class:`Unsupported`.
+    """
+    ps, c = parts(model)
+    if not ps:
+        return [({"type": "diffuse", "reflectance": 0.0}, [])]
+    peaks = np.array([float(np.max(_weight(p))) for p in ps])
+    total = float(np.sum(peaks))
+    ones = np.ones(len(ps))
+    if len(ps) == 1 and peaks[0] <= 1.0:
+        return [_tree(ps, ones, ones)]
+    if len(ps) > 1 and total <= 1.0 + 1e-12:
+        return [_tree(ps, peaks / total, ones)]
+    why = (
+        f"its weight reaches {total:.6g} > 1, more than Mitsuba's reflectances (at most 1) hold"
+        if len(ps) == 1
+        else f"its terms' largest weights (kd, ks) add up to {total:.6g} > 1, more than a "
+        "blendbsdf of reflectances at most 1 holds"
+    )
+    d, diffs = _tree(ps, peaks / total, ones / total)
+    out = [(d, [f"{why}: every term is scaled by 1/{total:.6g}", *diffs])]
+    for j, p in enumerate(ps):
+        others = total - peaks[j]
+        if len(ps) == 1 or others > 1.0 + 1e-12:
+            continue
+        w = peaks.copy()
+        w[j] = max(1.0 - others, 0.0)
+        scales = ones.copy()
+        scales[j] = w[j] / peaks[j]
+        d, diffs = _tree(ps, w, scales)
+        what = f"the {_kind(p)} is scaled by {scales[j]:.6g}" if w[j] > 0 else (
+            f"the {_kind(p)} is left out"
+        )
+        out.append((d, [f"{why}: {what}", *diffs]))
+    return out
+
+
+def bsdf(model) -> tuple[dict, list[str]]:
+    """``(load_dict dict, differences)``: the first of :func:`candidates` (``export`` picks
+    the closest)."""
+    return candidates(model)[0]
 
 
 # -- Mitsuba's definitions, in numpy ---------------------------------------------------------

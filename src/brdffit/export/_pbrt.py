@@ -68,8 +68,30 @@ def _conductor(lobe: Lobe) -> tuple[dict, list[str]]:
     return d, diffs
 
 
-def material(model) -> tuple[dict, list[str]]:
-    """``(material tree, differences)`` of the model; raises :class:`Unsupported`."""
+def _mix(kd, lobes, amounts, w_diffuse: float, diffuse_scale: float) -> tuple[dict, list[str]]:
+    """The mix of a diffuse term (weight ``w_diffuse``, ``diffuse_scale * kd`` in all) and the
+    conductors (mix amounts ``amounts``), the weights adding up to 1."""
+    diffs: list[str] = []
+    items: list[tuple[float, dict]] = []
+    if w_diffuse > 1e-12:
+        refl = np.minimum(diffuse_scale * kd / w_diffuse, 1.0)  # at most 1: rounding
+        items.append((w_diffuse, {"type": "diffuse", "reflectance": _rgb(refl)}))
+    for lobe, a in zip(lobes, amounts, strict=True):
+        d, di = _conductor(lobe)
+        items.append((a, d))
+        diffs += [x for x in di if x not in diffs]
+    out, acc = items[0][1], items[0][0]
+    for w, d in items[1:]:
+        acc += w
+        out = {"type": "mix", "amount": float(w / acc) if acc > 0 else 1.0, "materials": [out, d]}
+    return out, diffs
+
+
+def candidates(model) -> list[tuple[dict, list[str]]]:
+    """``[(material tree, differences), ...]``: the exact mix where the weights fit in one,
+    else the candidates that :func:`brdffit.export.export` measures to pick the closest
+    (every term scaled by ``1 / (max kd + sum ks)``, or the diffuse term shrunk to the
+    weight the lobes leave). Raises :class:`Unsupported`."""
     ps, c = parts(model)
     kd = sum((p.kd for p in ps if isinstance(p, Diffuse)), np.zeros(c))
     lobes = [p for p in ps if isinstance(p, Lobe)]
@@ -81,33 +103,35 @@ def material(model) -> tuple[dict, list[str]]:
                 f"for every channel; ks = {[float(x) for x in lobe.scale]}"
             )
         amounts.append(float(lobe.scale[0]))
-    rest = 1.0 - sum(amounts)
-    if rest < -1e-12:
-        raise Unsupported(
-            f"the lobes' weights ks add up to {sum(amounts):.6g} > 1, more than a pbrt mix holds"
+    lobes_total = sum(amounts)
+    peak = float(np.max(kd))
+    total = peak + lobes_total
+    if not lobes:
+        if peak <= 1.0:
+            return [_mix(kd, [], [], 1.0, 1.0)]
+        why = f"kd reaches {peak:.6g} > 1, more than pbrt's reflectance (at most 1) holds"
+        return [(_mix(kd, [], [], 1.0, 1.0 / peak)[0], [f"{why}: it is scaled by 1/{peak:.6g}"])]
+    if total <= 1.0 + 1e-12:
+        return [_mix(kd, lobes, amounts, max(1.0 - lobes_total, 0.0), 1.0)]
+    why = (
+        f"the largest kd and the lobes' weights ks add up to {total:.6g} > 1, more than a "
+        "pbrt mix holds"
+    )
+    d, diffs = _mix(kd, lobes, [a / total for a in amounts], peak / total, 1.0 / total)
+    out = [(d, [f"{why}: every term is scaled by 1/{total:.6g}", *diffs])]
+    if lobes_total <= 1.0 + 1e-12:
+        rest = max(1.0 - lobes_total, 0.0)
+        d, diffs = _mix(kd, lobes, amounts, rest, rest / peak)
+        what = f"the diffuse term is scaled by {rest / peak:.6g}" if rest > 1e-12 else (
+            "the diffuse term is left out"
         )
-    diffs: list[str] = []
-    items: list[tuple[float, dict]] = []
-    if rest > 1e-12 or not lobes:
-        refl = kd / rest if rest > 1e-12 else kd
-        if np.any(refl > 1.0 + 1e-12):
-            raise Unsupported(
-                f"kd / (1 - sum ks) = {[float(x) for x in refl]} exceeds 1: pbrt's diffuse "
-                "reflectance is at most 1"
-            )
-        diffuse = {"type": "diffuse", "reflectance": _rgb(refl)}
-        items.append((max(rest, 0.0) if lobes else 1.0, diffuse))
-    elif np.any(kd > 0.0):
-        raise Unsupported("the lobes' weights ks add up to 1, leaving no weight for kd")
-    for lobe, a in zip(lobes, amounts, strict=True):
-        d, di = _conductor(lobe)
-        items.append((a, d))
-        diffs += [x for x in di if x not in diffs]
-    out, acc = items[0][1], items[0][0]
-    for w, d in items[1:]:
-        acc += w
-        out = {"type": "mix", "amount": float(w / acc) if acc > 0 else 1.0, "materials": [out, d]}
-    return out, diffs
+        out.append((d, [f"{why}: {what}", *diffs]))
+    return out
+
+
+def material(model) -> tuple[dict, list[str]]:
+    """``(material tree, differences)``: the first of :func:`candidates`."""
+    return candidates(model)[0]
 
 
 # -- pbrt's definitions, in numpy ------------------------------------------------------------
