@@ -19,6 +19,7 @@ float64 with the fitter's defaults (lightness metric, ``theta <= 80°``), four s
 from __future__ import annotations
 
 import argparse
+import io
 import os
 import sys
 import tempfile
@@ -27,7 +28,7 @@ HERE = os.path.dirname(os.path.abspath(__file__))
 ROOT = os.path.dirname(HERE)
 OUT_DIR = os.path.join(ROOT, "docs", "images")
 #: Resolution of the written PNGs (the figures' own sizes are in inches): small files.
-DPI = {"slice": 90, "halfdiff": 90, "report": 60}
+DPI = {"slice": 90, "halfdiff": 90, "report": 64}
 
 
 def main(argv=None) -> int:
@@ -45,8 +46,16 @@ def main(argv=None) -> int:
     from brdffit import plot
 
     def write(fig, name, kind):
-        fig.set_dpi(DPI[kind])
-        path = plot.save(fig, os.path.join(args.out_dir, name))
+        """The figure at its resolution, reduced to a 256-colour palette (small files)."""
+        from PIL import Image
+
+        buf = io.BytesIO()
+        fig.savefig(buf, format="png", dpi=DPI[kind])
+        img = Image.open(buf).convert("RGB").quantize(256, method=Image.Quantize.MEDIANCUT)
+        path = os.path.join(args.out_dir, name)
+        tmp = path + ".tmp"
+        img.save(tmp, format="png", optimize=True)
+        os.replace(tmp, path)  # whole or not at all
         print(f"wrote {os.path.relpath(path, ROOT)} ({os.path.getsize(path) // 1024} KiB)")
 
     # 1. a real measurement and its fit: slices with the measured points
