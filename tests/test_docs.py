@@ -114,3 +114,17 @@ def test_api_directives_resolve():
             except (ImportError, AttributeError) as err:
                 pytest.fail(f"{f.relative_to(ROOT)}: ::: {ident} does not resolve ({err})")
 
+
+
+def test_every_shipped_model_has_a_section_on_the_models_page():
+    """``docs/models.md`` holds ``<!-- params NAME -->`` (formula and parameter table) for
+    every model that brdffit itself registers (not those a test or a plugin adds)."""
+    import brdffit
+
+    text = (ROOT / "docs" / "models.md").read_text()
+    listed = set(re.findall(r"<!-- params ([a-z0-9-]+) -->", text))
+    shipped = {
+        n for n in brdffit.model_names() if brdffit.model_class(n).__module__.startswith("brdffit.")
+    }
+    missing = sorted(shipped - listed)
+    assert not missing, f"docs/models.md has no '<!-- params NAME -->' section for {missing}"
