@@ -33,5 +33,9 @@ TYPECHECKED = (
 install_import_hook(TYPECHECKED, "beartype.beartype")  # before brdffit is imported
 
 jax.config.update("jax_enable_x64", True)
+# strict promotion: a silent broadcast or a float32/float64 mix in the code is an error
+if os.environ.get("BRDFFIT_TEST_STRICT", "1") == "1":
+    jax.config.update("jax_numpy_rank_promotion", "raise")
+    jax.config.update("jax_numpy_dtype_promotion", "strict")
 # computations inline, as the CLI runs them (brdffit.cli.configure_jax)
 jax.config.update("jax_cpu_enable_async_dispatch", False)

@@ -32,10 +32,10 @@ def test_beckmann_below_horizon_is_zero():
 
 def test_beckmann_broadcasts_cosines_with_params():
     c = np.array([[1.0], [0.8]])  # (2, 1)
-    m = np.array([0.1, 0.2, 0.5])  # (3,)
+    m = np.array([[0.1, 0.2, 0.5]])  # (1, 3): equal ranks, as strict rank promotion requires
     d = bf.beckmann_d(c, m)
     assert d.shape == (2, 3)
-    assert_allclose(d[0], 1.0 / (math.pi * m**2), rtol=1e-12)  # tan = 0 at normal incidence
+    assert_allclose(d[0], 1.0 / (math.pi * m[0] ** 2), rtol=1e-12)  # tan = 0 at normal
 
 
 # ---------------------------------------------------------------- D: Phong
@@ -214,10 +214,10 @@ def test_fresnel_is_not_the_lecture_typo():
 
 def test_fresnel_broadcasts_per_channel():
     c = np.array([1.0, 0.5])[:, None]
-    eta = np.array([1.5, 2.0, 3.0])
+    eta = np.array([[1.5, 2.0, 3.0]])  # (1, 3): equal ranks
     f = bf.fresnel_dielectric(c, eta)
     assert f.shape == (2, 3)
-    assert_allclose(f[0], ((eta - 1) / (eta + 1)) ** 2, rtol=1e-12)
+    assert_allclose(f[0], ((eta[0] - 1) / (eta[0] + 1)) ** 2, rtol=1e-12)
 
 
 # ---------------------------------------------------------------- F: Schlick and eta <-> F0

@@ -55,7 +55,7 @@ def albedo(model, theta_o: ArrayLike, n: int = 64) -> Array:
     cos_d = jnp.einsum("vj,kj->vk", wo, h)  # wo.h (V, K)
     wi = 2.0 * cos_d[..., None] * h[None] - wo[:, None, :]  # (V, K, 3)
     f = model(wi, jnp.broadcast_to(wo[:, None, :], wi.shape))  # (V, K, C)
-    jac = 4.0 * jnp.maximum(cos_d, 0.0) * w  # dw_i per node
+    jac = 4.0 * jnp.maximum(cos_d, 0.0) * w[None, :]  # dw_i per node
     weight = jnp.maximum(wi[..., 2], 0.0) * jac  # cos theta_i dw_i
     return jnp.einsum("vkc,vk->vc", f, weight)
 

@@ -345,6 +345,9 @@ def _per_channel(fn, shared: tuple[Array, ...], *params: Array) -> Array:
         params = [jnp.broadcast_to(p, (n_channels,)) for p in params]
         cols = [fn(shared, *(p[c] for p in params)) for c in range(n_channels)]
         return jnp.stack(cols, axis=-1)
+    batch = max((x.ndim for x in shared), default=0)
+    # explicit ranks (batch..., C), as strict rank promotion requires
+    params = [jnp.reshape(p, (1,) * batch + p.shape) for p in params]
     return fn(tuple(x[..., None] for x in shared), *params)
 
 

@@ -57,6 +57,7 @@ def grid_subset(values: np.ndarray, weight: np.ndarray) -> np.ndarray:
 def _metric_weight(metric: str, values, cos_i, weight):
     """``(C, n)`` weights of a linear least-squares fit that linearises ``metric``."""
     w = jnp.broadcast_to(weight, values.shape)
+    cos_i = jnp.broadcast_to(cos_i, values.shape)
     if metric == "l2":
         return w
     if metric == "cosine-weighted":
@@ -155,7 +156,7 @@ def grid_search(template, data: dict, metric: str, gridded: tuple[str, ...], lin
             rhs = jnp.einsum("cjn,cn,cn->cj", b, data["values"] - base, w2)
             x = jax.vmap(_nnls)(a, rhs)  # (C, L)
             hi = jnp.asarray([params[n].constraint.hi for n in linear], x.dtype)
-            x = jnp.minimum(x, hi)
+            x = jnp.minimum(x, hi[None, :])
             pred = base + jnp.einsum("cl,cln->cn", x, b)
         else:
             x = jnp.zeros((n_ch, 0), base.dtype)

@@ -100,7 +100,7 @@ def data_scale(metric: str, data: dict):
     """
     img = transform_data(metric, data["values"].T, data["wi"][:, 2]) * data["weight"][:, None]
     used = (data["weight"] > 0)[:, None]
-    ms = jnp.sum(jnp.where(used, img * img, 0.0)) / jnp.maximum(jnp.sum(used), 1)
+    ms = jnp.sum(jnp.where(used, img * img, 0.0)) / jnp.maximum(jnp.sum(used, dtype=img.dtype), 1)
     return jnp.where(ms > 0, jnp.sqrt(ms), 1.0)
 
 

@@ -124,8 +124,8 @@ def _summary(config, y, r, lin, template, data, result, steps, cost, costs) -> d
     # fit quality per channel over samples with weight, in sr^-1 and in the metric's units
     # (from the solver's residuals: scaled, weighted, zero where the weight is)
     f = model_values(layout.model(y, template), data)  # (C, n)
-    used = data["weight"] > 0
-    count = jnp.maximum(jnp.sum(used), 1)
+    used = (data["weight"] > 0)[None, :]
+    count = jnp.maximum(jnp.sum(used, dtype=f.dtype), 1)
     rmse = jnp.sqrt(jnp.sum(jnp.where(used, (f - data["values"]) ** 2, 0.0), 1) / count)
     rr = r.reshape(f.shape[0], -1)[:, : f.shape[1]]  # the data's rows (no energy rows)
     rmse_metric = jnp.sqrt(jnp.sum(rr * rr, 1) / count) * data["scale"]

@@ -122,7 +122,7 @@ def channel_normal(channels, jvp, residual: Array, p: int, *, sandwich: bool = F
     jtr = jnp.einsum("cap,ca->p", scatter, jnp.einsum("ack,ck->ca", q, r))
     if not sandwich:
         return jtj, jtr
-    qr = q * r
+    qr = q * r[None]
     return jtj, jtr, spread(jnp.einsum("ack,bck->cab", qr, qr))
 
 

@@ -187,8 +187,8 @@ def _visibility(xy, z, w, faces, size: int, tile: int, chunk: int, cull_backface
         rest = k - row[blk]  # its rank inside the block, 1-based
         bits = oy[ty_, blk] & ox[tx_, blk]  # (chunk, _BLOCK)
         inblock = jnp.cumsum(bits, axis=-1, dtype=jnp.int32)
-        pos = jnp.argmax(inblock >= rest[:, None], axis=-1)
-        face = (blk * _BLOCK + pos).astype(jnp.int32)
+        pos = jnp.argmax(inblock >= rest[:, None], axis=-1).astype(jnp.int32)
+        face = blk.astype(jnp.int32) * _BLOCK + pos
         found = (k <= row[-1]) & (face < n_faces)
         return jnp.where(found, face, jnp.int32(n_faces))
 
@@ -223,7 +223,7 @@ def _visibility(xy, z, w, faces, size: int, tile: int, chunk: int, cull_backface
     # changes nothing (the depth test is strict).
     n_tiles = nt * nt
     order = jnp.argsort(-cum[:, -1]).astype(jnp.int32)
-    passes = (cum[order, -1] + chunk - 1) // chunk  # passes each tile needs, descending
+    passes = ((cum[order, -1] + chunk - 1) // chunk).astype(jnp.int32)  # per tile, descending
     batch = min(n_tiles, max(_MIN_BATCH, n_tiles // _BATCHES))
     shape = (n_tiles, tile * tile)
 
@@ -234,7 +234,7 @@ def _visibility(xy, z, w, faces, size: int, tile: int, chunk: int, cull_backface
         _, zs, fs = body((p, zbuf[sel], fbuf[sel]))
         zbuf, fbuf = zbuf.at[sel].set(zs), fbuf.at[sel].set(fs)
         nxt = start + batch
-        done = nxt >= jnp.sum(passes > p)  # the tiles needing pass p come first
+        done = nxt >= jnp.sum(passes > p, dtype=jnp.int32)  # tiles needing pass p come first
         return jnp.where(done, p + 1, p), jnp.where(done, 0, nxt), zbuf, fbuf
 
     zero = jnp.int32(0)
