@@ -56,6 +56,7 @@ nav:
       - brdffit.select: api/select.md
       - brdffit.export: api/export.md
       - data_synth: api/data_synth.md
+      - brdffit.cli: api/cli.md
 
 exclude_docs: |
   hooks.py
