@@ -530,8 +530,9 @@ def _ggxc_soa(alpha, n, k, wi, wo):
     return jnp.where(above, 0.5 * (rs + rp) * spec, 0.0)
 
 
-def _limits_worker(mode: str) -> dict:
-    """Throughput (M pairs/s) of brdffit and of the plain jnp transcriptions, float32, N_MI.
+def _limits_worker(mode: str, variant: str) -> dict:
+    """Throughput (M pairs/s) of brdffit, of the plain jnp transcriptions and (with
+    ``variant="llvm_ad_rgb"``) of Mitsuba's equivalents, float32, N_MI pairs, alternating.
 
     ``mode``: ``"default"``, ``"one-thread"`` (the parent sets XLA_FLAGS) or ``"sharded"``
     (two host devices, the pairs split between them).
@@ -570,12 +571,15 @@ def _limits_worker(mode: str) -> dict:
         ref = np.asarray(runs[f"{kernel}: brdffit"]())
         got = np.asarray(runs[f"{kernel}: jnp (N, 3)"]())
         assert max_rel(got, ref) < 1e-3, kernel
+    blocking = {name: (lambda fn=fn: fn().block_until_ready()) for name, fn in runs.items()}
+    if variant == "llvm_ad_rgb":
+        blocking.update(_mitsuba_runs(a, b))
     out = {"mode": mode, "devices": len(jax.devices()), "rates": {}, "fusions": {}}
-    for name, fn in runs.items():
-        fn().block_until_ready()
+    for fn in blocking.values():
+        fn()
     for _ in range(REPEATS_MI):  # alternate the variants
-        for name, fn in runs.items():
-            t = best_time(lambda: fn().block_until_ready(), 1)
+        for name, fn in blocking.items():
+            t = best_time(fn, 1)
             out["rates"][name] = max(out["rates"].get(name, 0.0), N_MI / t / 1e6)
     if mode == "default":
         out["fusions"] = {
@@ -585,6 +589,35 @@ def _limits_worker(mode: str) -> dict:
             "ggx-conductor: jnp (3, N)": count_fusions(gc_soa, *pgc, ta, tb),
         }
     return out
+
+
+def _mitsuba_runs(a: np.ndarray, b: np.ndarray) -> dict:
+    """Blocking calls of Mitsuba's ``roughplastic`` and ``roughconductor`` on the pairs."""
+    import drjit as dr
+    import mitsuba as mi
+
+    mi.set_variant("llvm_ad_rgb")
+    si = dr.zeros(mi.SurfaceInteraction3f, a.shape[0])
+    si.wi = mi.Vector3f(np.ascontiguousarray(b.T))  # Mitsuba's wi is brdffit's wo
+    mwo = mi.Vector3f(np.ascontiguousarray(a.T))
+    ctx = mi.BSDFContext()
+    bsdfs = {
+        "cook-torrance: Mitsuba roughplastic": mi.load_dict(
+            {"type": "roughplastic", "distribution": "beckmann", "alpha": M}
+        ),
+        "ggx-conductor: Mitsuba roughconductor": mi.load_dict(
+            {"type": "roughconductor", "distribution": "ggx", "alpha": M,
+             "eta": {"type": "rgb", "value": list(N_GOLD)},
+             "k": {"type": "rgb", "value": list(K_GOLD)}}
+        ),
+    }
+
+    def run(bsdf):
+        r = bsdf.eval(ctx, si, mwo)
+        dr.eval(r)
+        dr.sync_thread()
+
+    return {name: (lambda bsdf=bsdf: run(bsdf)) for name, bsdf in bsdfs.items()}
 
 
 def part_limits(variant):
@@ -600,7 +633,7 @@ def part_limits(variant):
     }
     for mode, env in envs.items():
         proc = subprocess.run(
-            [sys.executable, __file__, "--limits-worker", mode],
+            [sys.executable, __file__, "--limits-worker", mode, str(variant)],
             env=env, capture_output=True, text=True, check=True,
         )
         results.append(json.loads(proc.stdout.strip().splitlines()[-1]))
@@ -649,7 +682,7 @@ def part_limits(variant):
 
 
 def findings(mitsuba, results, mi_threads) -> list[str]:
-    """What section 4 shows, in sentences with this run's numbers."""
+    """What sections 3 and 4 show, in sentences with this run's numbers."""
     if not mitsuba or len(results) < 3:
         return []
     rate = {(lab, mlab): t_mi / t_jax for lab, mlab, _, t_jax, t_mi, _, _ in mitsuba}
@@ -657,60 +690,75 @@ def findings(mitsuba, results, mi_threads) -> list[str]:
     d, one, sh = r["default"], r["one-thread"], r["sharded"]
     ct, gc = "cook-torrance: ", "ggx-conductor: "
     fus = results[0].get("fusions") or {}
+    plastic = "roughplastic (the issue's reference)"
 
     def loops(key):
         return fus[key][1] if key in fus else "?"
 
+    def x(v):
+        return f"{v:.2f}x"
+
+    own = one[ct + "brdffit"] / one[ct + "jnp (N, 3)"]
     out = [
         "### Findings",
         "",
-        f"- **The gap.** In this run brdffit's Cook-Torrance evaluates at "
-        f"{rate[('cook-torrance', 'roughplastic (the issue' + chr(39) + 's reference)')]:.2f}x "
-        f"Mitsuba's `roughplastic` and ggx-conductor at "
-        f"{rate[('ggx-conductor', 'roughconductor')]:.2f}x `roughconductor` (section 3): the "
-        "goal of at least 1x is not met.",
-        f"- **Threads.** XLA splits each loop over the pairs in two (`outer_dimension_partitions"
-        f"` 2 in the compiled HLO), yet the default is only "
-        f"{d[ct + 'brdffit'] / one[ct + 'brdffit']:.2f}x one XLA thread's speed for brdffit's "
-        "Cook-Torrance. Splitting the pairs over two host devices "
-        f"(`sharded`) gives {sh[ct + 'brdffit'] / d[ct + 'brdffit']:.2f}x the default for it and "
-        f"{sh[ct + 'jnp (3, N)'] / d[ct + 'jnp (3, N)']:.2f}x for the `(3, N)` transcription: "
-        "XLA's own threading leaves most of the second core unused, where Dr.Jit runs one "
-        "kernel per core.",
+        f"- **The gap.** In section 3 brdffit's Cook-Torrance evaluates at "
+        f"{x(rate[('cook-torrance', plastic)])} Mitsuba's `roughplastic` and ggx-conductor at "
+        f"{x(rate[('ggx-conductor', 'roughconductor')])} `roughconductor`, with JAX's default "
+        "threading: the goal of at least 1x is not met there.",
+    ]
+    mitsuba_key = {ct: ct + "Mitsuba roughplastic", gc: gc + "Mitsuba roughconductor"}
+    if all(mitsuba_key[ct] in r[m] for m in r):
+        modes = ("default", "one-thread", "sharded")
+        vs = {k: {m: r[m][k + "brdffit"] / r[m][mitsuba_key[k]] for m in modes} for k in (ct, gc)}
+        best = {k: max(modes, key=lambda m: vs[k][m]) for k in (ct, gc)}
+        out.append(
+            "- **Threads.** Against Mitsuba's equivalent in the same process (Mitsuba keeps its "
+            "own threading, so it also normalises each subprocess's share of the shared "
+            "machine), brdffit's Cook-Torrance runs at "
+            + " / ".join(f"{x(vs[ct][m])}" for m in modes)
+            + " `roughplastic` (default / one XLA thread / sharded over two host devices) and "
+            "ggx-conductor at "
+            + " / ".join(f"{x(vs[gc][m])}" for m in modes)
+            + f" `roughconductor`; best: {best[ct]} and {best[gc]}. XLA's default splits each "
+            "loop over the pairs in two (`outer_dimension_partitions` 2 in the compiled HLO); "
+            f"on this machine that gives {x(vs[ct]['default'] / vs[ct]['one-thread'])} and "
+            f"{x(vs[gc]['default'] / vs[gc]['one-thread'])} of the one-thread ratio."
+        )
+    out += [
         f"- **Layout.** The same transcription with `(3, N)` rows runs at "
-        f"{one[ct + 'jnp (3, N)'] / one[ct + 'jnp (N, 3)']:.2f}x (one thread) and "
-        f"{sh[ct + 'jnp (3, N)'] / sh[ct + 'jnp (N, 3)']:.2f}x (sharded) the speed of the "
-        "interleaved `(N, 3)` layout that brdffit's `model(wi, wo)` reads and writes; "
-        "Mitsuba's arrays are `(3, N)`.",
+        f"{x(one[ct + 'jnp (3, N)'] / one[ct + 'jnp (N, 3)'])} (one thread) and "
+        f"{x(sh[ct + 'jnp (3, N)'] / sh[ct + 'jnp (N, 3)'])} (sharded) the speed of the "
+        "interleaved `(N, 3)` layout that brdffit's `model(wi, wo)` reads and writes (for "
+        f"ggx-conductor {x(one[gc + 'jnp (3, N)'] / one[gc + 'jnp (N, 3)'])} and "
+        f"{x(sh[gc + 'jnp (3, N)'] / sh[gc + 'jnp (N, 3)'])}); Mitsuba's arrays are `(3, N)`.",
         f"- **Fusion.** XLA compiles brdffit's Cook-Torrance to {loops(ct + 'brdffit')} loops "
         f"over the pairs and ggx-conductor to {loops(gc + 'brdffit')}, each writing its "
-        "intermediate to memory; the plain transcriptions, whose per-channel square roots and "
-        f"divisions feed several consumers, to {loops(ct + 'jnp (3, N)')} and "
-        f"{loops(gc + 'jnp (3, N)')} (and the ggx-conductor one runs at "
-        f"{d[gc + 'jnp (3, N)'] / d[gc + 'brdffit']:.2f}x brdffit's). Dr.Jit traces the whole "
-        "`eval` into one LLVM kernel that keeps intermediates in registers. Evaluating in "
-        "cache-sized chunks with `lax.map` did not help (4-5x slower: the loop runs its "
-        "chunks serially and adds a dynamic slice per chunk; measured once, not in this table).",
+        "intermediate to memory. The plain transcriptions, whose per-channel square roots and "
+        f"divisions feed several consumers, compile to {loops(ct + 'jnp (3, N)')} and "
+        f"{loops(gc + 'jnp (3, N)')}, and the ggx-conductor one runs at "
+        f"{x(d[gc + 'jnp (3, N)'] / d[gc + 'brdffit'])} brdffit's speed: how XLA cuts the "
+        "kernel into loops matters more than the formula. Dr.Jit traces the whole `eval` into "
+        "one LLVM kernel that keeps intermediates in registers. Evaluating in cache-sized "
+        "chunks with `lax.map` did not help (4-5x slower in a separate check: the loop runs "
+        "its chunks serially and slices each one).",
         f"- **brdffit's own kernel** (horizon mask, safe square roots, double-where) runs at "
-        f"{one[ct + 'brdffit'] / one[ct + 'jnp (N, 3)']:.2f}x the same-layout transcription with "
-        "one thread.",
+        f"{x(own)} the speed of the `(N, 3)` transcription of Cook-Torrance with one thread: "
+        + ("its guards cost nothing measurable here." if own >= 0.9 else "its guards cost."),
     ]
     if mi_threads:
         most = max(t for _, t in mi_threads)
         bsdfs = list(dict.fromkeys(b for b, _ in mi_threads))
         gain = {b: mi_threads[(b, most)] / mi_threads[(b, 1)] for b in bsdfs}
         said = ", ".join(f"`{b.split()[0]}` {g:.2f}x" for b, g in gain.items())
-        verdict = (
-            "so most of the gap is per core, not Mitsuba using more cores"
-            if max(gain.values()) < 1.3
-            else "so Mitsuba's use of the cores is part of the gap"
-        )
-        out.append(f"- **Mitsuba's threads.** {most} Dr.Jit threads against one: {said}; {verdict}.")
+        out.append(f"- **Mitsuba's threads.** {most} Dr.Jit threads against one: {said}.")
     out.append(
-        "- **So** the limits are the `(N, 3)` layout and XLA's loop structure (several passes "
-        "over memory instead of one), then XLA's threading; none is in brdffit's formulas. "
-        "Closing the gap needs a `(3, N)` evaluation path and a fused kernel (one loop, or one "
-        "per core), which plain `jax.jit` on CPU does not give here."
+        "- **So** what limits brdffit against Mitsuba on this machine is how XLA runs the "
+        "kernel: its use of the second core, the `(N, 3)` layout, and several passes over "
+        "memory instead of one fused loop"
+        + ("; not brdffit's formulas" if own >= 0.9 else "")
+        + ". A `(3, N)` evaluation path and the pairs sharded over the cores are the measured "
+        "levers."
     )
     return out
 
@@ -720,8 +768,8 @@ def log(msg: str) -> None:
 
 
 def main() -> int:
-    if len(sys.argv) == 3 and sys.argv[1] == "--limits-worker":
-        print(json.dumps(_limits_worker(sys.argv[2])))
+    if len(sys.argv) == 4 and sys.argv[1] == "--limits-worker":
+        print(json.dumps(_limits_worker(sys.argv[2], sys.argv[3])))
         return 0
     loads = [os.getloadavg()]
     wi, wo = random_pairs(SIZES[-1])
@@ -855,17 +903,20 @@ def write_results(ct, models, variant, mitsuba, limits, loads) -> None:
         "Throughput in M pairs/s of brdffit's model and of the same formula transcribed in plain",
         "`jnp` (no masks beyond the horizon, no safe functions), with the components as `(3, N)`",
         "rows in and out, or the `(N, 3)` layout of brdffit (the transcription transposed in",
-        "and out). Each column is one subprocess (XLA reads its flags at start-up), in which the",
-        "variants alternate: `default` (XLA's own threading), `one-thread`",
+        "and out), and of Mitsuba's `roughplastic` and `roughconductor` on the same pairs in the",
+        "same process. Each column is one subprocess (XLA reads its flags at start-up), in which",
+        "the variants alternate: `default` (XLA's own threading), `one-thread`",
         "(`--xla_cpu_multi_thread_eigen=false intra_op_parallelism_threads=1`, the CLI's",
         "setting), `sharded` (`--xla_force_host_platform_device_count=2`, the pairs split over",
-        "two CPU devices with `NamedSharding`).",
+        "two CPU devices with `NamedSharding`). The columns ran one after another under the",
+        "shared machine's changing load: compare within a column, or through the Mitsuba rows.",
         "",
         "| kernel | " + " | ".join(r["mode"] for r in results) + " |",
         "|---|" + "---:|" * len(results),
     ]
     for key in results[0]["rates"]:
-        lines.append(f"| {key} | " + " | ".join(f"{r['rates'][key]:.1f}" for r in results) + " |")
+        cells = " | ".join(f"{r['rates'].get(key, float('nan')):.1f}" for r in results)
+        lines.append(f"| {key} | {cells} |")
     fus = results[0].get("fusions") or {}
     if fus:
         lines += ["", "Fusions of the compiled kernels (default mode; total / over the pairs):", ""]
