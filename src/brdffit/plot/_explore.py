@@ -270,6 +270,7 @@ class Explorer:
 
     @property
     def theta_i(self) -> float:
+        """The slice's light elevation, degrees."""
         return self._theta_i
 
     @property
