@@ -125,6 +125,7 @@ __all__ = [
     "Difference",
     "ExportWarning",
     "Exported",
+    "Unsupported",
     "difference",
     "evaluate",
     "export",
