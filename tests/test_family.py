@@ -496,3 +496,31 @@ def test_published_abc_fits_reproduce_the_formula():
         d = p["a"][None] / (1 + p["b"] * (1 - ch[:, None])) ** p["c"]
         want = p["kd"][None] / np.pi + (fr * gv / (np.pi * ci * co))[:, None] * d
         assert_allclose(evaluate(model, wi, wo), want, rtol=1e-10, err_msg=name)
+
+
+def test_cli_names_a_sum_and_its_namespaced_parameters():
+    from brdffit.cli import build_parser
+    from brdffit.cli._fit import model_help
+    from brdffit.cli._fit_options import settings_from_args
+
+    parser = build_parser()
+
+    def settings(*argv):
+        return settings_from_args(parser.parse_args(["fit", "t.csv", *argv]))
+
+    s = settings("--model", "lambert+ggx+ggx", "--init", "ggx2.alpha=0.3",
+                 "--fixed", "ggx.eta=1.5", "--bounds", "ggx.alpha=0.001,0.1")  # fmt: skip
+    assert s.model == "lambert+ggx+ggx"
+    assert float(s.kwargs["init"]["ggx2.alpha"]) == 0.3
+    assert float(np.asarray(s.kwargs["fixed"]["ggx.eta"])) == 1.5
+    assert s.kwargs["bounds"]["ggx.alpha"] == (0.001, 0.1)
+    with pytest.raises(ValueError, match="ggx3.alpha.*ggx2.alpha"):
+        settings("--model", "lambert+ggx+ggx", "--init", "ggx3.alpha=0.3")
+    s = settings("--model", "microfacet", "--fresnel", "conductor", "--shadowing",
+                 "smith-separable", "--distribution", "beckmann")  # fmt: skip
+    assert s.options["model_options"]["fresnel"] == "conductor"
+    assert s.options["model_options"]["shadowing"] == "smith-separable"
+    text = model_help()
+    for name in ("oren-nayar", "ashikhmin-shirley", "abc", "ggx", "ggx-conductor", "microfacet"):
+        assert f"\n  {name} " in text
+    assert "lambert+ggx+ggx" in text
