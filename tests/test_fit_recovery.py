@@ -14,8 +14,10 @@ RTOL = 1e-6
 
 @pytest.mark.parametrize("name", ["alumina-oxide", "blue-acrylic", "black-soft-plastic"])
 def test_cook_torrance_recovers_ngan_materials(name):
-    truth = ngan(name)  # alumina-oxide has m = 0.0076, black-soft-plastic m = 0.325
-    res = brdffit.fit(measure(truth), multistart=1)
+    # alumina-oxide has m = 0.0076, black-soft-plastic m = 0.325; the default 8 starts (from
+    # one start, alumina-oxide's lightness fit ends in a local minimum at eta = 17)
+    truth = ngan(name)
+    res = brdffit.fit(measure(truth))
     assert res.converged, res.message
     assert max_rel_error(res, truth) < RTOL
     assert res.n_samples > 500 and res.max_theta == 80.0
@@ -77,8 +79,8 @@ def test_multistart_keeps_the_best_start():
     # 1 % noise keeps the costs far above the rounding floor (noise-free ones are ~1e-24,
     # where "no worse than the best start" would compare rounding errors)
     truth = ngan("alumina-oxide")
-    res = brdffit.fit(measure(truth, noise=0.01), multistart=3)
-    assert res.start_costs.shape == (3,)
+    res = brdffit.fit(measure(truth, noise=0.01), multistart=8)
+    assert res.start_costs.shape == (8,)
     assert res.cost <= np.min(res.start_costs) * (1 + 1e-9)
     assert max_rel_error(res, truth) < 0.05
 

@@ -46,7 +46,7 @@ def _flat(d, names):
 
 def test_stderr_matches_finite_differences():
     table = measure(ngan("blue-acrylic"), noise=0.02, seed=3)
-    res = brdffit.fit(table, multistart=1)
+    res = brdffit.fit(table, multistart=1, metric="cosine-weighted")
     sandwich, classic, names, _ = _numeric_stderr(res, table)
     # central differences with h = 1e-6 relative: about 1e-6 relative error in J;
     # the stationarity of the solution is also only reached to the solver tolerance.
@@ -64,7 +64,9 @@ def test_a_parameter_at_its_bound_gets_the_standard_error_of_the_data():
     truth = brdffit.ngan2005(fresnel="schlick")["black-obsidian"]
     geometry = data_synth.half_vector_dense(4000, seed=0)
     table = data_synth.synthesize(truth, geometry, noise=0.02, seed=0)
-    res = brdffit.fit(table, multistart=1, model_options={"fresnel": "schlick"})
+    res = brdffit.fit(
+        table, multistart=1, metric="cosine-weighted", model_options={"fresnel": "schlick"}
+    )
     assert res.params["kd"][0] < 1e-20 < 1e-3 < res.params["kd"][1:].min()
     sandwich, classic, names, _ = _numeric_stderr(res, table, fresnel="schlick")
     assert 1e-4 < sandwich[0] < 1e-2  # the data's uncertainty on kd, at the bound too
