@@ -55,7 +55,11 @@ TRUTH = bf.GGX(kd=[0.35, 0.25, 0.15], ks=[0.8, 0.8, 0.8], alpha=0.15, eta=1.5)
 
 
 def _table(n: int, seed: int, model=TRUTH, noise=0.02) -> bf.Samples:
-    return ds.synthesize(model, ds.uniform(n, seed=seed), noise=noise, seed=seed)
+    """The model on ``n`` uniform pairs, times ``1 + noise N(0, 1)`` per value."""
+    wi, wo = ds.uniform(n, seed=seed)
+    f = np.asarray(model(np.asarray(wi), np.asarray(wo)), np.float64)
+    f = f * (1 + noise * np.random.default_rng(seed).standard_normal(f.shape))
+    return bf.Samples(np.asarray(wi), np.asarray(wo), f)
 
 
 def _param_error(res) -> float:
@@ -125,23 +129,29 @@ VARIANTS = [
 ]
 
 
-def terms_section():
+def terms_section() -> dict:
     truth = bf.Microfacet(kd=[0.2, 0.15, 0.1], ks=[0.8, 0.8, 0.8], alpha=0.2, eta=1.5)
     s = _table(5000, 0, truth, noise=0.01)
     sel = bf.select(s, VARIANTS, scene=bf.fidelity_scene(), reference=truth, folds=3, size=96)
-    return sel
+    sel.plot(os.path.join(OUT, "tradeoff_terms.png"))
+    return {"message": sel.message, "rows": [
+        {"label": c.label, "ns": c.ns_per_sample, "mean": c.delta_e_mean, "p95": c.delta_e_p95,
+         "heldout": float(np.mean(c.rmse_heldout))} for c in sel.candidates]}  # fmt: skip
 
 
-def ladder_section(tmp: str):
-    out = {}
-    cayman = bf.load(os.path.join(HERE, "..", "tests", "data", "cayman.brdf"))
-    out["cayman.brdf"] = bf.select(cayman, None, folds=3, size=64, n_samples=2000)
-    gold = bf.Microfacet(kd=[0.02, 0.015, 0.01], ks=[1.0, 0.78, 0.35], alpha=0.12, eta=1.8)
-    path = os.path.join(tmp, "synth_gold.binary")
-    ds.save(ds.synthesize(gold, ds.merl_grid(), noise=0.01, seed=0), path)
-    table = bf.load(path, table=True)
-    out["data_synth gold (MERL format)"] = bf.select(table, None, folds=3, size=64, n_samples=2000)
-    return out
+def ladder_section(which: str) -> dict:
+    if which == "cayman.brdf":
+        source = bf.load(os.path.join(HERE, "..", "tests", "data", "cayman.brdf"))
+    else:  # a MERL-format file written by data_synth, read back as a MerlTable
+        gold = bf.GGX(kd=[0.02, 0.015, 0.01], ks=[1.0, 0.78, 0.35], alpha=0.12, eta=1.8)
+        with tempfile.TemporaryDirectory() as tmp:
+            path = os.path.join(tmp, "synth.binary")
+            ds.save(ds.synthesize(gold, ds.merl_grid(), noise=0.01, seed=0), path)
+            source = bf.load(path, table=True)
+    sel = bf.select(source, None, folds=3, size=64, n_samples=2000)
+    png = f"tradeoff_ladder_{'cayman' if which == 'cayman.brdf' else 'synth'}.png"
+    sel.plot(os.path.join(OUT, png))
+    return {"table": sel.table(), "png": png, "selection": sel.to_dict()}
 
 
 def _plot(name, xs, ys, labels, xlabel, ylabel, logy=True):
@@ -164,22 +174,41 @@ def _plot(name, xs, ys, labels, xlabel, ylabel, logy=True):
     save_png(fig, os.path.join(OUT, name))
 
 
+RAW = os.path.join(OUT, "tradeoff_raw.json")
+
+
+def _section(raw: dict, key: str, fn, *args):
+    """``raw[key]``, computed by ``fn(*args)`` unless a resumed run has it; saved at once."""
+    if key not in raw:
+        t = time.perf_counter()
+        raw[key] = fn(*args)
+        raw.setdefault("seconds", {})[key] = time.perf_counter() - t
+        with open(RAW, "w") as fh:
+            json.dump(raw, fh, indent=1)
+        print(f"{key} done", file=sys.stderr, flush=True)
+    return raw[key]
+
+
 def main(argv=None) -> int:
     ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     ap.add_argument("--skip-ladder", action="store_true")
+    ap.add_argument("--resume", action="store_true", help="keep the sections in " + RAW)
     args = ap.parse_args(argv)
-    t0 = time.perf_counter()
+    raw = {}
+    if args.resume and os.path.exists(RAW):
+        with open(RAW) as fh:
+            raw = json.load(fh)
     lines = ["# The speed/accuracy trade", ""]
     lines += [
         f"Command: `python benchmarks/tradeoff.py{' --skip-ladder' if args.skip_ladder else ''}`."
-        f" Machine: {platform.machine()}, {os.cpu_count()} cores (shared with other jobs: "
-        "times are the fastest of repeats for eval costs, single runs for fits), one XLA "
-        f"thread, JAX {jax.__version__}, CPU.",
+        f" Machine: {platform.machine()}, {os.cpu_count()} cores, shared with other jobs "
+        "(load average 5-11 during the run): eval costs are the fastest of 7 repeats, fit "
+        f"times single runs. One XLA thread, JAX {jax.__version__}, CPU. Raw figures: "
+        "tradeoff_raw.json.",
         "",
     ]
 
-    d = dtype_section()
-    print("dtype done", file=sys.stderr, flush=True)
+    d = _section(raw, "dtype", dtype_section)
     lines += ["## 1. float32 against float64", "",
               "GGX dielectric, 5,000 uniform pairs, 2 % noise, seeds 0-3; error is the largest "
               "relative error of alpha and eta against the truth.", "",
@@ -195,8 +224,7 @@ def main(argv=None) -> int:
     lines += ["", f"Eval of the fitted GGX, 65,536 pairs: float32 {d['ns32']:.2f} ns/sample, "
               f"float64 {d['ns64']:.2f} ns/sample.", ""]  # fmt: skip
 
-    sm = samples_section()
-    print("samples done", file=sys.stderr, flush=True)
+    sm = _section(raw, "samples", samples_section)
     lines += ["## 2. Samples per fit", "",
               "The same GGX, float64, 3-fold held-out RMSE (lightness residual, folds by "
               "theta_i bands).", "",
@@ -213,36 +241,33 @@ def main(argv=None) -> int:
               "MERL tables up to every cell: results/fit_samples.md (the CLI's default of "
               "100,000 cells comes from there).", ""]  # fmt: skip
 
-    sel = terms_section()
-    print("terms done", file=sys.stderr, flush=True)
+    terms = _section(raw, "terms", terms_section)
     lines += ["## 3. Term variants", "",
               "Microfacet GGX + height-correlated Smith + dielectric F (the truth, also the "
               "reference image); each row swaps one term and is refitted. Scene: the fidelity "
               "scene (key light and a light 80° from the view axis), 96 px.", "",
               "| variant | ns/sample (float32) | ΔE00 mean | ΔE00 p95 | held-out RMSE |",
               "|---|---|---|---|---|"]  # fmt: skip
-    for c in sel.candidates:
+    for c in terms["rows"]:
         lines.append(
-            f"| {c.label} | {c.ns_per_sample:.2f} | {c.delta_e_mean:.3g} | "
-            f"{c.delta_e_p95:.3g} | {float(np.mean(c.rmse_heldout)):.4g} |"
+            f"| {c['label']} | {c['ns']:.2f} | {c['mean']:.3g} | {c['p95']:.3g} | "
+            f"{c['heldout']:.4g} |"
         )
-    sel.plot(os.path.join(OUT, "tradeoff_terms.png"))
-    lines += ["", f"Choice at ΔE00 p95 <= 1: {sel.message}.", "",
+    lines += ["", f"Choice at ΔE00 p95 <= 1: {terms['message']}.", "",
               "![terms](tradeoff_terms.png)", "",
               "Shading mode × tessellation × resolution against `exact`: "
               "results/render_tradeoff.md.", ""]  # fmt: skip
 
     if not args.skip_ladder:
-        with tempfile.TemporaryDirectory() as tmp:
-            ladders = ladder_section(tmp)
-        for k, (name, s) in enumerate(ladders.items()):
-            png = f"tradeoff_ladder_{k}.png"
-            s.plot(os.path.join(OUT, png))
-            lines += [f"## 4.{k + 1} The model ladder on {name}", "", "```", s.table(), "```",
-                      "", f"![ladder]({png})", ""]  # fmt: skip
-            with open(os.path.join(OUT, f"tradeoff_ladder_{k}.json"), "w") as fh:
-                json.dump(s.to_dict(), fh, indent=1)
-    lines += [f"Total wall time {time.perf_counter() - t0:.0f} s.", ""]
+        for k, name in enumerate(("cayman.brdf", "a data_synth MERL table (GGX gold)")):
+            lad = _section(raw, f"ladder {k}", ladder_section, name)
+            lines += [f"## 4.{k + 1} The model ladder on {name}", "",
+                      "Default candidates, 2,000 samples, 3 folds, the default scene at 64 px.",
+                      "", "```", lad["table"], "```", "", f"![ladder]({lad['png']})",
+                      ""]  # fmt: skip
+    secs = raw.get("seconds", {})
+    lines += ["Wall time per section: " + ", ".join(f"{k} {v:.0f} s" for k, v in secs.items()),
+              ""]  # fmt: skip
     with open(os.path.join(OUT, "tradeoff.md"), "w") as fh:
         fh.write("\n".join(lines))
     print("\n".join(lines))
