@@ -71,6 +71,10 @@ def on_files(files, config):
         if files.get_file_from_path(uri) is None:
             snippet = f'--8<-- "benchmarks/results/{path.name}"\n'
             files.append(File.generated(config, uri, content=snippet))
+    for path in sorted((ROOT / "benchmarks" / "results").glob("*.png")):
+        uri = f"benchmarks/{path.name}"  # beside its page, for an image a result file shows
+        if files.get_file_from_path(uri) is None:
+            files.append(File.generated(config, uri, abs_src_path=str(path)))
     return files
 
 
