@@ -14,7 +14,9 @@ r"""Microfacet models with any D x G x F: :class:`Microfacet`, :class:`GGX`, :cl
   (:func:`~brdffit.smith_g_separable`) or ``"smith-height-correlated"``
   (:func:`~brdffit.smith_g_height_correlated`), the Smith forms with the distribution's own
   G1: GGX's for ``"ggx"``, Beckmann's for ``"beckmann"`` and for ``"phong"`` (Walter et al.
-  use it for both), exact or Walter's rational fit (``g1="walter"``, Mitsuba 3's);
+  use it for both), exact or Walter's rational fit (``g1="walter"``, Mitsuba 3's). Beckmann's
+  G1 is not the Phong distribution's own, so ``"phong"`` with a Smith G is not strictly
+  energy-conserving (albedo 1.005 at 88 degrees for ``alpha = 0.3``, F = 1; tests/test_family.py);
 - F: ``"dielectric"`` (real ``eta``, :func:`~brdffit.fresnel_dielectric`), ``"schlick"``
   (``f0`` per channel, :func:`~brdffit.fresnel_schlick`) or ``"conductor"`` (``eta`` and
   ``k`` per channel, :func:`~brdffit.fresnel_conductor`, exact and unpolarised).
