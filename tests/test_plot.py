@@ -72,29 +72,32 @@ def sources(tmp_path_factory):
 
 @pytest.mark.parametrize("kind", KINDS)
 def test_every_kind_draws_every_source_type(kind, sources):
-    """Each view draws every source type at once, headless, to a PNG; albedo refuses samples."""
+    """Each view draws a model, a fit JSON, a table and samples at once, headless, to a
+    PNG (the slice every source type); albedo refuses samples."""
+    names = ["model", "fit-json", "merl", "samples"]
+    if kind == "slice":  # the other source types, once
+        names[2:2] = ["fit", "fit-dict", "rgl"]
+    if kind == "albedo":
+        names.remove("samples")
     view = getattr(plot, kind)
-    # the RGL table (slow to integrate and tessellate) stands for the tables beyond slice
-    names = [n for n in sources if n != "samples" or kind != "albedo"]
-    names = [n for n in names if n != "rgl" or kind in ("slice", "polar", "halfdiff")]
-    n_tables = 2 if kind in ("slice", "polar", "halfdiff") else 1
     fig = view(*[sources[n] for n in names])
     buf = io.BytesIO()
     fig.savefig(buf, format="png")
     assert buf.getvalue()[:8] == b"\x89PNG\r\n\x1a\n"
     data = fig.plot_data
+    n_curves = len(names) - ("samples" in names)
+    measured = [n in ("merl", "rgl") for n in names if n != "samples"]
     if kind in ("slice", "polar"):
         (panel,) = data.panels[:1]
-        assert len(panel.curves) == len(names) - 1 and len(panel.points) == 1
-        assert [c.measured for c in panel.curves] == [False] * 4 + [True] * n_tables
+        assert [c.measured for c in panel.curves] == measured and len(panel.points) == 1
     elif kind == "lobe3d":
-        assert [lobe.index is None for lobe in data.lobes] == [True] * (4 + n_tables) + [False]
+        assert [lobe.index is None for lobe in data.lobes] == [True] * n_curves + [False]
     elif kind == "halfdiff":  # the first measured source (the MERL table) is the reference
         kinds = [p.kind for p in data.panels]
-        assert kinds == ["map"] * (4 + n_tables) + ["points"] + ["ratio"] * (4 + n_tables)
-        assert all("merl" in p.label for p in data.panels[5 + n_tables :])
+        assert kinds == ["map"] * n_curves + ["points"] + ["ratio"] * n_curves
+        assert all("merl" in p.label for p in data.panels[n_curves + 1 :])
     else:
-        assert len(data.curves) == len(names)
+        assert len(data.curves) == n_curves
         with pytest.raises(ValueError, match="scattered samples"):
             view(sources["samples"])
 
@@ -209,8 +212,7 @@ def test_halfdiff_map_is_the_model_at_merl_cell_centres():
 
 def test_lobe3d_is_f_cos_theta_o_about_the_mirror_direction():
     ct = _ct()
-    fig = plot.lobe3d(ct, theta_i=35.0)
-    data = fig.plot_data
+    data = plot.lobe_data(ct, theta_i=35.0)  # what lobe3d draws (the matrix above draws it)
     (lobe,) = data.lobes
     assert_allclose(data.wi, _dir(35.0, 0.0))
     mirror = _dir(35.0, 180.0)
@@ -315,7 +317,7 @@ def test_cli_plot_draws_each_kind(files, capsys):
         ["residuals", files["fit"], files["csv"]],
     ]
     for k, argv in enumerate(cases):
-        out = root / f"{argv[0]}{k}.{('png', 'svg', 'pdf')[k % 3]}"
+        out = root / f"{argv[0]}{k}.png"  # SVG and PDF: test_save_writes_png_svg_pdf...
         assert main(["plot", *argv, "--out", str(out)]) == 0, argv
         assert out.stat().st_size > 0
         assert f"wrote {out}" in capsys.readouterr().out
