@@ -104,7 +104,7 @@ def test_moves_do_not_compile_again(explorer):
 
 
 def test_the_widget_moves_the_model_and_the_bundle_has_a_png(samples):
-    ex = bf.explore(bf.CookTorrance(), samples, size=16)
+    ex = bf.explore(bf.CookTorrance(), samples, size=32)  # the fixture's compiled frame
     bundle = ex._repr_mimebundle_()
     assert base64.b64decode(bundle["image/png"])[:8] == b"\x89PNG\r\n\x1a\n"
     assert "application/vnd.jupyter.widget-view+json" in bundle
