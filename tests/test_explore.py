@@ -129,3 +129,17 @@ def test_bad_input_names_what_is_wrong(explorer, samples):
         bf.explore(object())
     with pytest.raises(ValueError, match="theta_i"):
         Explorer(bf.Lambert(), theta_i=90.0)
+
+
+def test_import_brdffit_loads_neither_matplotlib_nor_ipywidgets():
+    """brdffit.explore imports the explorer on its first call, not with the package."""
+    import subprocess
+    import sys
+
+    code = (
+        "import sys, brdffit\n"
+        "assert callable(brdffit.explore)\n"
+        "print(sorted(m for m in ('matplotlib', 'ipywidgets') if m in sys.modules))\n"
+    )
+    out = subprocess.run([sys.executable, "-c", code], capture_output=True, text=True, check=True)
+    assert out.stdout.strip() == "[]"
