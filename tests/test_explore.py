@@ -143,3 +143,16 @@ def test_import_brdffit_loads_neither_matplotlib_nor_ipywidgets():
     )
     out = subprocess.run([sys.executable, "-c", code], capture_output=True, text=True, check=True)
     assert out.stdout.strip() == "[]"
+
+
+def test_a_grey_model_without_data(samples):
+    """No data: no points, no RMSE; one channel: the sphere drawn grey (regression: the
+    axis limits of a slice without points)."""
+    ex = bf.explore(bf.Lambert(kd=0.4), size=16, log=False)
+    assert ex.rmse is None and [s.label for s in ex.specs] == ["kd"]
+    ex.update(kd=0.8, theta_i=60.0)
+    x = np.asarray(ex._slice_lines[0].get_xdata())
+    lit = np.abs(x) < 90.0
+    assert_allclose(np.asarray(ex._slice_lines[0].get_ydata())[lit], 0.8 / np.pi, rtol=1e-12)
+    rgb = np.asarray(ex._image.get_array())
+    assert rgb.shape == (16, 16, 3) and np.all(rgb[..., 0] == rgb[..., 1])

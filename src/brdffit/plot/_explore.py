@@ -394,9 +394,9 @@ class Explorer:
         if self.log:
             lim = self._log_limits(f) or (1e-3, 1.0)
         else:
-            top = max(_peak(f[:, drawn]), *[_peak(p) for p in self._points])
+            top = max([_peak(f[:, drawn])] + [_peak(p) for p in self._points])
             lim = (0.0, max(top, 1e-12) * 1.05)
-        rmax = max(_peak(lobe[:, drawn]), *[_peak(p) for p in self._polar_points])
+        rmax = max([_peak(lobe[:, drawn])] + [_peak(p) for p in self._polar_points])
         return lim, max(rmax, 1e-12) * 1.05
 
     def _limits_hold(self, lim, rmax) -> bool:
