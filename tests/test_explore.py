@@ -145,7 +145,7 @@ def test_import_brdffit_loads_neither_matplotlib_nor_ipywidgets():
     assert out.stdout.strip() == "[]"
 
 
-def test_a_grey_model_without_data(samples):
+def test_a_grey_model_without_data():
     """No data: no points, no RMSE; one channel: the sphere drawn grey (regression: the
     axis limits of a slice without points)."""
     ex = bf.explore(bf.Lambert(kd=0.4), size=16, log=False)
