@@ -19,6 +19,7 @@ import pytest
 import brdffit as bf
 from brdffit.cli import main
 from brdffit.select import dropped_terms, model_terms, parse_candidates
+from brdffit.select._selection import COST_TIE
 
 GEOMETRY = dict(theta_i=(10.0, 30.0, 50.0, 70.0), n_theta_o=8, n_phi_o=12)
 SIZE = 40  # image side of every comparison in this file: one compiled render per model
@@ -179,10 +180,10 @@ def test_picks_the_true_model_or_a_cheaper_one_that_looks_the_same(ggx_selection
     # Lambert misses the highlight: rejected, and by the independent measure too
     assert not sel["lambert"].qualifies
     assert _independent_p95(GGX_TRUTH, sel["lambert"].fit.model) > 1.0
-    # every qualifying candidate costs at least the chosen one
+    # no qualifying candidate is cheaper than the chosen one beyond the timing tie
     for c in sel.candidates:
         if c.qualifies:
-            assert c.ns_per_sample >= chosen.ns_per_sample
+            assert c.ns_per_sample * (1 + COST_TIE) >= chosen.ns_per_sample
 
 
 def test_reported_figures_agree_with_independent_computations(ggx_selections):
@@ -211,7 +212,7 @@ def test_reported_figures_agree_with_independent_computations(ggx_selections):
     # chosen again at a loose threshold: everything qualifies and the cheapest wins
     loose = sel.with_threshold(1e3)
     assert loose.chosen.label == "lambert" and sel.chosen.label == "ggx"
-    assert min(c.ns_per_sample for c in loose.candidates) == loose.chosen.ns_per_sample
+    assert all(c.qualifies for c in loose.candidates) and loose.qualified
     d = sel.to_dict()
     json.dumps(d)  # JSON-ready
     assert d["chosen"] == sel.chosen.label and d["threshold"] == 1.0

@@ -4,8 +4,9 @@ Every candidate is fitted to TABLE, cross-validated (K folds by measurement geom
 scored by AIC and BIC, timed (ns per sample, float32, compiled) and rendered in the
 scene beside the reference image; the difference is CIEDE2000 (dE00) per lit pixel.
 The choice is the cheapest converged candidate whose 95th-percentile dE00 is at or
-below --threshold (1.0: about one just-noticeable difference); if none is, the best
-one, and the output says so. The reference image is the table itself for a MERL
+below --threshold (1.0: about one just-noticeable difference; costs within 25 % count
+as a tie, won by the fewer fitted numbers); if none is, the best one, and the output
+says so. The reference image is the table itself for a MERL
 .binary, else the fit of the richest candidate.
 
 Candidates are model names (see 'brdffit fit --help'), with options after colons:

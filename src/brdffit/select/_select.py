@@ -9,10 +9,12 @@ CIEDE2000 over the lit pixels (:func:`brdffit.fidelity`).
 
 **The choice.** Among the candidates whose fit on every sample converged, those whose
 95th-percentile ΔE00 is at or below ``threshold``; of them, the one with the smallest
-measured cost. If none qualifies, the converged candidate with the smallest p95 is
-returned, and the selection says so (``Selection.qualified`` is False). A fold fit that
-does not converge is counted in ``folds_converged``: it makes the held-out figure
-doubtful, not the candidate.
+measured cost (costs within 25 % of the cheapest are a tie, which goes to the fewest
+fitted numbers, then the smaller p95: timings on a shared machine vary that much). If
+none qualifies, the converged candidate with the smallest p95 is returned, and the
+selection says so (``Selection.qualified`` is False). A fold fit that does not converge
+is counted in ``folds_converged``: it makes the held-out figure doubtful, not the
+candidate.
 
 **The reference image.** The measured table itself where it can be rendered (a
 :class:`brdffit.MerlTable`, given as ``samples`` or as ``reference``); otherwise the fit of

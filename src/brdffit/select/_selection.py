@@ -110,19 +110,28 @@ class CandidateResult:
         }
 
 
+#: Measured costs within this fraction of the cheapest qualifying one count as a tie (a
+#: shared machine's timings of one model vary by 10-30 % between runs); a tie goes to the
+#: fewest fitted numbers, then the smaller ΔE00 p95.
+COST_TIE = 0.25
+
+
 def choose(rows: list, threshold: float):
     """``(chosen index or None, qualified, message, dropped terms)`` among ``rows``.
 
     Sets each row's ``qualifies`` (converged and ``delta_e_p95 <= threshold``); the choice
-    is the cheapest qualifying row by measured cost, else the converged row with the
-    smallest p95 (not qualified), else none.
+    is the cheapest qualifying row by measured cost (ties within :data:`COST_TIE`: fewest
+    fitted numbers, then smallest p95), else the converged row with the smallest p95 (not
+    qualified), else none.
     """
     for r in rows:
         r.qualifies = bool(r.converged and r.delta_e_p95 <= threshold)
     ok = [i for i, r in enumerate(rows) if r.qualifies]
     converged = [i for i, r in enumerate(rows) if r.converged]
     if ok:
-        chosen = min(ok, key=lambda i: (rows[i].ns_per_sample, i))
+        cheapest = min(rows[i].ns_per_sample for i in ok)
+        near = [i for i in ok if rows[i].ns_per_sample <= cheapest * (1 + COST_TIE)]
+        chosen = min(near, key=lambda i: (rows[i].k, rows[i].delta_e_p95, rows[i].ns_per_sample))
         message = (
             f"{rows[chosen].label} is the cheapest candidate with scene ΔE00 p95 "
             f"{rows[chosen].delta_e_p95:.3g} <= {threshold:g}"
