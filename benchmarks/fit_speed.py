@@ -51,6 +51,8 @@ import data_synth  # noqa: E402
 
 HERE = os.path.dirname(os.path.abspath(__file__))
 COS80 = np.cos(np.deg2rad(80.0))
+#: The residual the numpy baseline computes (not the fitter's default).
+METRIC = "cosine-weighted"
 
 
 # ---- the numpy baseline ----------------------------------------------------------------
@@ -96,7 +98,9 @@ def perturbed(p) -> dict:
         "kd": p["kd"] * 1.2,
         "ks": p["ks"] * 0.8,
         "m": p["m"] * 1.3,
-        "eta": 1.0 + (p["eta"] - 1.0) * 0.7,
+        # inside the fitter's range (F0 <= 0.995, eta < 800): 7 of the 86 Ngan metals
+        # have eta up to 4e3, where a start is refused
+        "eta": min(1.0 + (p["eta"] - 1.0) * 0.7, 700.0),
     }
 
 
@@ -137,7 +141,9 @@ def cost(x, s):
 
 def ours_fit(s, start, solver="levenberg-marquardt"):
     opts = {"fresnel": "schlick"}
-    return brdffit.fit(s, init=start, multistart=1, model_options=opts, solver=solver)
+    return brdffit.fit(
+        s, init=start, multistart=1, model_options=opts, solver=solver, metric=METRIC
+    )
 
 
 def main() -> int:
@@ -202,7 +208,9 @@ def main() -> int:
     opts = {"fresnel": "schlick"}
 
     def ours_many():
-        return brdffit.fit_many(tabs, init=starts, multistart=1, model_options=opts)
+        return brdffit.fit_many(
+            tabs, init=starts, multistart=1, model_options=opts, metric=METRIC
+        )
 
     t = time.perf_counter()
     ours_many()
@@ -215,11 +223,11 @@ def main() -> int:
 
     def ours_loop():
         return [
-            brdffit.fit(s, init=st, multistart=1, model_options=opts)
+            brdffit.fit(s, init=st, multistart=1, model_options=opts, metric=METRIC)
             for s, st in zip(tabs, starts, strict=True)
         ]
 
-    brdffit.fit(tabs[0], init=starts[0], multistart=1, model_options=opts)  # compile
+    brdffit.fit(tabs[0], init=starts[0], multistart=1, model_options=opts, metric=METRIC)
     t_loop, _ = best_of(ours_loop, 1)  # every table has the same domain size
     row = {
         "case": f"{n_batch} materials x 2000 samples",

@@ -28,14 +28,15 @@ def make_fn():
 
     @eqx.filter_jit
     def fn(lobe, x, n):
-        y = lobe.a * jnp.exp(-lobe.b * x) if lobe.kind == "exp" else lobe.a / (1 + lobe.b * x)
+        a, b = lobe.a.astype(x.dtype), lobe.b.astype(x.dtype)  # in x's dtype (strict promotion)
+        y = a * jnp.exp(-b * x) if lobe.kind == "exp" else a / (1 + b * x)
         return {"sum": jnp.sum(y) * n, "y": y}
 
     return fn
 
 
 def args(size=5, kind="exp", n=3):
-    lobe = Lobe(jnp.asarray(2.0), jnp.asarray([0.5, 1.5]), kind)
+    lobe = Lobe(jnp.asarray(2.0), jnp.asarray([[0.5, 1.5]]), kind)  # (1, 2) against x (n, 1)
     x = np.linspace(0.0, 1.0, size)[:, None]
     return lobe, x, n
 
@@ -123,7 +124,7 @@ def test_cached_compile_serves_other_values_of_the_same_shapes(cache):
     program = _aot.cached_compile("test.lobe", (), fn, *args())
     assert _aot.STATS == {"miss": 1}
     lobe, x, n = args()
-    other = (Lobe(jnp.asarray(0.5), jnp.asarray([2.0, 0.1])), x + 1.0, n)
+    other = (Lobe(jnp.asarray(0.5), jnp.asarray([[2.0, 0.1]])), x + 1.0, n)
     assert_same(program(*other), make_fn()(*other))
     _aot.forget()
     again = _aot.cached_compile("test.lobe", (), fn, *args())

@@ -393,7 +393,8 @@ def _param(grid: Array, x: Array) -> tuple[Array, Array]:
     if n == 1:
         return jnp.zeros(x.shape + (1,), jnp.uint32), jnp.ones(x.shape + (1,), x.dtype)
     # the last interior grid value <= x, i.e. clip(searchsorted(grid, x, "right") - 1, 0, n - 2)
-    i0 = jnp.sum(grid[1:-1] <= x[..., None], axis=-1, dtype=jnp.uint32)
+    inner = jnp.reshape(grid[1:-1], (1,) * x.ndim + (n - 2,))  # ranks explicit
+    i0 = jnp.sum(inner <= x[..., None], axis=-1, dtype=jnp.uint32)
     g0, g1 = grid[i0], grid[i0 + 1]
     w1 = jnp.clip((x - g0) / (g1 - g0), 0.0, 1.0)
     return jnp.stack([i0, i0 + 1], axis=-1), jnp.stack([1 - w1, w1], axis=-1)
@@ -414,6 +415,11 @@ _DY = np.array([0, 0, 1, 1], np.uint32)
 _DX = np.array([0, 1, 0, 1], np.uint32)
 
 
+def _offsets(o: Array, d: np.ndarray) -> Array:
+    """``o[..., None] + d``, with the ranks made equal (strict rank promotion)."""
+    return o[..., None] + jnp.reshape(d, (1,) * o.ndim + d.shape)
+
+
 def _corner_weights(x: Array, y: Array) -> Array:
     """Bilinear weights ``(..., 4)`` of the corners 00, 01, 10, 11 at fractions ``(x, y)``."""
     return jnp.stack([(1 - x) * (1 - y), x * (1 - y), (1 - x) * y, x * y], axis=-1)
@@ -424,7 +430,7 @@ def _bilinear(grid: Array, ux: Array, uy: Array) -> Array:
     ny, nx = grid.shape
     ox, x = _cell(ux, nx)
     oy, y = _cell(uy, ny)
-    corners = grid[oy[..., None] + _DY, ox[..., None] + _DX]  # (..., 4), one gather
+    corners = grid[_offsets(oy, _DY), _offsets(ox, _DX)]  # (..., 4), one gather
     return jnp.sum(_corner_weights(x, y) * corners, axis=-1)
 
 
@@ -600,9 +606,9 @@ class RglTable(eqx.Module):
         ny, nx = vndf.shape[2:4]
         ox, x = _cell(u_m[0], nx)
         oy, y = _cell(u_m[1], ny)
-        cell = _blend(vndf, slices, oy[..., None] + _DY, ox[..., None] + _DX)  # (..., 4, 2)
+        cell = _blend(vndf, slices, _offsets(oy, _DY), _offsets(ox, _DX))  # (..., 4, 2)
         d, cdf = cell[..., 0], cell[..., 1]
-        row = _blend(rows, slices, oy[..., None] + _DY[1:3])  # rows oy, oy + 1: (..., 2, 2)
+        row = _blend(rows, slices, _offsets(oy, _DY[1:3]))  # rows oy, oy + 1: (..., 2, 2)
         r0, r1, marg0 = row[..., 0, 0], row[..., 1, 0], row[..., 0, 1]
         c0 = (1 - y) * d[..., 0] + y * d[..., 2]
         c1 = (1 - y) * d[..., 1] + y * d[..., 3]
@@ -616,7 +622,7 @@ class RglTable(eqx.Module):
         gy, gx = rgb.shape[2:4]
         sx, fx = _cell(s1, gx)
         sy, fy = _cell(s2, gy)
-        corners = _blend(rgb, slices, sy[..., None] + _DY, sx[..., None] + _DX)  # (..., 4, 3)
+        corners = _blend(rgb, slices, _offsets(sy, _DY), _offsets(sx, _DX))  # (..., 4, 3)
         value = jnp.sum(_corner_weights(fx, fy)[..., None] * corners, axis=-2)
         if self.clip:
             value = jnp.maximum(value, 0.0)  # out-of-gamut spectra give small negatives

@@ -182,13 +182,15 @@ def _exact(model, sphere, scene, size, dtype):
     centre = jnp.asarray(sphere[0], dtype)
     radius = jnp.asarray(sphere[1], dtype)
     origin, d = scene.camera.rays(pixel_centers(size, dtype), size)
+    centre = jnp.broadcast_to(centre, origin.shape)  # explicit, for strict rank promotion
     oc = origin - centre
     b = dot(d, oc)
     disc = b * b - (dot(oc, oc) - radius * radius)  # ray-sphere quadratic, |d| = 1
     t = -b - safe_sqrt(disc)
     hit = (disc >= 0) & (t > 0)
     p = origin + jnp.where(hit, t, 0.0)[..., None] * d
-    n = jnp.where(hit[..., None], (p - centre) / radius, jnp.array([0.0, 0.0, 1.0], dtype))
+    up = jnp.broadcast_to(jnp.array([0.0, 0.0, 1.0], dtype), p.shape)
+    n = jnp.where(hit[..., None], (p - centre) / radius, up)
     out = surface_radiance(model, p, n, scene.camera.view_dir(p), scene)
     return jnp.where(hit[..., None], out, 0.0)
 
