@@ -456,3 +456,15 @@ def test_an_obj_object_is_compared_on_the_phong_shaded_mesh(tmp_path):
     assert abs(fid.n_lit - lit.sum()) <= 0.05 * lit.sum()
     assert math.isclose(fid.delta_e_p95, float(np.percentile(de, 95)), rel_tol=0.03)
     assert fid.delta_e_p95 > 1.0  # a 10 % drop of green is visible
+
+
+def test_a_merl_table_is_sampled_as_load_reads_the_file(tmp_path):
+    from brdffit.select import table_samples
+
+    table = bf.MerlTable.from_model(bf.Lambert(kd=[0.6, 0.5, 0.3]))
+    path = tmp_path / "lambert.binary"
+    bf.write_merl(np.asarray(table.table), path)
+    want = bf.load(path, n=500, seed=4)
+    got = table_samples(table, 500, seed=4)
+    for name in ("wi", "wo", "values", "weight"):
+        assert np.allclose(np.asarray(getattr(got, name)), np.asarray(getattr(want, name)))
