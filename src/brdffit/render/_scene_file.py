@@ -11,7 +11,7 @@ The format (every key optional; the defaults are :func:`brdffit.default_scene`'s
       "lights": [
         {"type": "directional", "direction": [1, 1, 2], "irradiance": 3.14159},
         {"type": "point", "position": [2, 2, 4], "intensity": [20, 20, 20]},
-        {"type": "environment", "path": "sky.exr", "lights": 128, "scale": 1.0,
+        {"type": "environment", "path": "sky.exr", "lights": 64, "scale": 1.0,
          "rotation_deg": 0}
       ],
       "object": {"type": "sphere"}
@@ -25,7 +25,10 @@ The format (every key optional; the defaults are :func:`brdffit.default_scene`'s
   both exposed images to ``[0, 1]`` before the colour difference.
 - An ``environment`` is an equirectangular EXR (read by the caller's ``read_image``,
   :func:`brdffit.read_scene` uses OpenEXR), turned into at most ``lights`` directional
-  lights by :func:`environment_lights`. A relative ``path`` is relative to the JSON file.
+  lights (default 64) by :func:`environment_lights`. A relative ``path`` is relative to
+  the JSON file. The renderer traces one program per light: compiling a model's render
+  took about 0.2 s per light on 2 cores (6 s with 29 lights, 23 s with 112), so a few
+  hundred lights cost minutes per candidate.
 - ``object``: ``{"type": "sphere"}`` (the unit sphere at the origin, ray-cast exactly) or
   ``{"type": "obj", "path": "model.obj"}`` (Phong-shaded mesh).
 
@@ -235,7 +238,7 @@ def _lights(where, items, base_dir, read_image, summary):
                 where.fail(f"{f}.path", "must name an equirectangular EXR file.")
             if not p.lower().endswith(".exr"):
                 where.fail(f"{f}.path", f"the environment map must be an EXR file, got {p!r}.")
-            n = d.get("lights", 128)
+            n = d.get("lights", 64)
             if isinstance(n, bool) or not isinstance(n, int) or not 1 <= n <= MAX_ENV_LIGHTS:
                 where.fail(f"{f}.lights", f"must be an integer in [1, {MAX_ENV_LIGHTS}], got {n}.")
             scale = _number(where, f"{f}.scale", d.get("scale", 1.0), 0.0)
