@@ -6,8 +6,8 @@ minimised, :func:`brdffit.fit.residual` of the fit's metric:
 
 .. math:: r_{k,c} = w_k\, \big(\rho(f_c(\omega_{i,k}, \omega_{o,k})) - \rho(f_{ref,k,c})\big),
 
-with ``rho`` the metric's transform (``f cos theta_i`` for the default
-cosine-weighted metric) and ``w_k`` the sample weight. Drawn as a ``(theta_i,
+with ``rho`` the metric's transform (``cbrt(f cos theta_i)`` for the default
+lightness metric) and ``w_k`` the sample weight. Drawn as a ``(theta_i,
 theta_o)`` scatter coloured by the residual (largest on top) and a histogram per
 channel. A band of one sign along ``theta_o`` says the lobe is misplaced; residuals
 that grow toward the edge of the domain say the domain or the metric was wrong.
@@ -128,7 +128,7 @@ def residuals(
     Args:
         fit: a FitResult, a fit JSON's path, or a model (with ``metric``).
         samples: the Samples it was fitted to.
-        metric: the residual's metric (default: the fit's, else ``"cosine-weighted"``).
+        metric: the residual's metric (default: the fit's, else the fitter's default).
         max_theta: the fit domain in degrees (default: the fit's, else 80).
         channel: the scatter's channel: ``None`` (the luminance of ``r, g, b``), a name
             or an index; the histogram draws every channel for ``None``.
