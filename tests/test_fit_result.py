@@ -1,6 +1,7 @@
 """FitResult: JSON schema and round trip, convergence reporting, fit_many."""
 
 import json
+import os
 import threading
 
 import numpy as np
@@ -180,6 +181,22 @@ def test_fit_many_compiles_once_for_tables_of_different_sizes():
         assert r.converged and one.converged
         for k in one.params:
             assert_allclose(r.params[k], one.params[k], rtol=1e-6)
+
+
+def test_padding_past_the_guess_subset_changes_no_start():
+    # Cayman (1439 samples) padded beside a table longer than the guess's 4096-sample
+    # subset: padding rows must take no place of its samples in the grid search. They
+    # once took 70 % of the strided part, and the 8 starts' costs moved by 6 %.
+    short = brdffit.load(os.path.join(os.path.dirname(__file__), "data", "cayman.brdf"))
+    long = data_synth.synthesize(
+        ngan("alumina-oxide"), data_synth.half_vector_dense(6000, seed=2), noise=0.01, seed=2
+    )
+    many = brdffit.fit_many([short, long], workers=1)
+    one = brdffit.fit(short)
+    assert many[0].n_samples == one.n_samples < 4096 < many[1].n_samples
+    # the same starts: the grid search saw the same samples (only summation order differs)
+    assert_allclose(many[0].start_costs, one.start_costs, rtol=1e-9)
+    assert_allclose(many[0].cost, one.cost, rtol=1e-9)
 
 
 def test_fit_many_rejects_zero_workers(table):

@@ -44,13 +44,19 @@ _BATCH = 8
 
 
 def grid_subset(values: np.ndarray, weight: np.ndarray) -> np.ndarray:
-    """Indices of the samples the grid search uses (all of them up to 4096; host)."""
+    """Indices of the samples the grid search uses (host): those with weight, all of them
+    up to 4096, else the brightest and a strided set of them. Padding rows (weight 0, as
+    fit_many adds) take no place of a sample; they only fill the subset up to
+    ``min(n, 4096)`` rows, so that its shape, and so its program, is that of the table's."""
     n = values.shape[1]
-    if n <= _GRID_BRIGHT + _GRID_STRIDED:
-        return np.arange(n)
-    brightness = np.where(weight > 0, values.mean(axis=0), -np.inf)
-    bright = np.argpartition(-brightness, _GRID_BRIGHT)[:_GRID_BRIGHT]
-    strided = np.linspace(0, n - 1, _GRID_STRIDED).round().astype(np.int64)
+    size = min(n, _GRID_BRIGHT + _GRID_STRIDED)
+    real = np.flatnonzero(weight > 0)
+    if real.size <= size:
+        fill = np.flatnonzero(weight <= 0)[: size - real.size]
+        return np.concatenate([real, fill])
+    brightness = values[:, real].mean(axis=0)
+    bright = real[np.argpartition(-brightness, _GRID_BRIGHT)[:_GRID_BRIGHT]]
+    strided = real[np.linspace(0, real.size - 1, _GRID_STRIDED).round().astype(np.int64)]
     return np.concatenate([bright, strided])
 
 
@@ -66,7 +72,12 @@ def _metric_weight(metric: str, values, cos_i, weight):
         return w * cos_i / (1.0 + jnp.maximum(values * cos_i, 0.0))
     if metric in ("cube-root", "lightness"):
         x = values * cos_i if metric == "lightness" else values
-        floor = 1e-3 * jnp.maximum(jnp.mean(jnp.abs(x)), jnp.finfo(values.dtype).tiny)
+        # the floor from the samples with weight (padding rows hold zeros)
+        used = w > 0
+        mean = jnp.sum(jnp.where(used, jnp.abs(x), 0.0)) / jnp.maximum(
+            jnp.sum(used, dtype=x.dtype), 1
+        )
+        floor = 1e-3 * jnp.maximum(mean, jnp.finfo(values.dtype).tiny)
         scale = cos_i if metric == "lightness" else 1.0
         return w * scale * jnp.maximum(jnp.abs(x), floor) ** (-2.0 / 3.0) / 3.0
     raise ValueError(metric)
