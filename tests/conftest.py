@@ -33,9 +33,10 @@ TYPECHECKED = (
 install_import_hook(TYPECHECKED, "beartype.beartype")  # before brdffit is imported
 
 jax.config.update("jax_enable_x64", True)
-# strict promotion: a silent broadcast or a float32/float64 mix in the code is an error
-if os.environ.get("BRDFFIT_TEST_STRICT", "1") == "1":
-    jax.config.update("jax_numpy_rank_promotion", "raise")
-    jax.config.update("jax_numpy_dtype_promotion", "strict")
+# Strict dtype promotion: a float32/float64 or int/float mix in the code is an error.
+# Rank promotion stays numpy's: the models' API broadcasts per-channel parameters (C,)
+# against batches (..., 1) by design, as a model written in a plugin may; the fitter's
+# and renderer's internals are written with explicit ranks all the same.
+jax.config.update("jax_numpy_dtype_promotion", "strict")
 # computations inline, as the CLI runs them (brdffit.cli.configure_jax)
 jax.config.update("jax_cpu_enable_async_dispatch", False)

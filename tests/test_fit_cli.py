@@ -299,6 +299,7 @@ def test_ctrl_c_saves_the_current_table_lists_the_rest_and_exits_130(
     tables, tmp_path, monkeypatch, capsys
 ):
     assert threading.current_thread() is threading.main_thread()
+    handler = signal.getsignal(signal.SIGINT)  # Python's default; SIG_IGN in an xdist worker
     _interrupting(monkeypatch, 1)
     out_dir = tmp_path / "fits"
     assert _fit(*tables, "--multistart", "1", "--out-dir", out_dir) == 130
@@ -309,7 +310,7 @@ def test_ctrl_c_saves_the_current_table_lists_the_rest_and_exits_130(
     assert f"done: {tables[0]}" in err
     assert f"not done: {tables[1]}, {tables[2]}" in err
     assert [r["table"] for r in _rows(out_dir / "summary.csv")] == tables[:1]
-    assert signal.getsignal(signal.SIGINT) is signal.default_int_handler  # restored
+    assert signal.getsignal(signal.SIGINT) is handler  # restored
 
 
 def test_second_ctrl_c_abandons_the_table_in_progress(tables, tmp_path, monkeypatch, capsys):

@@ -50,7 +50,7 @@ def test_json_schema_keys(result, tmp_path):
     assert set(d) == SCHEMA
     assert set(d["params"]) == {"kd", "ks", "m", "eta"} == set(d["stderr"])
     assert len(d["params"]["kd"]) == 3 and isinstance(d["params"]["m"], float)
-    assert d["model"] == "cook-torrance" and d["metric"] == "cosine-weighted"
+    assert d["model"] == "cook-torrance" and d["metric"] == "lightness"  # the default
     assert d["options"] == {"distribution": "beckmann", "fresnel": "dielectric"}
     assert d["settings"]["max_theta"] == 80.0 and d["settings"]["fixed"] == []
     assert isinstance(d["warnings"], list)

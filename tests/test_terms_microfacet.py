@@ -21,7 +21,7 @@ import jax
 import numpy as np
 import pytest
 from helpers import assert_allclose
-from hypothesis import given, settings, strategies as st
+from hypothesis import example, given, settings, strategies as st
 
 from brdffit import _terms
 
@@ -359,6 +359,8 @@ def test_conductor_against_complex_arithmetic_on_a_grid():
 
 @settings(max_examples=100, deadline=None)
 @given(st.floats(0.0, 1.0), st.floats(1e-3, 1e3), st.floats(0.0, 1e3))
+# found by hypothesis: n < 1, k and c ~ eps (total reflection at grazing), F came out 1.13
+@example(2.220446049250313e-16, 0.5, 2.220446049250313e-16)
 def test_conductor_against_complex_arithmetic_hypothesis(c, n, k):
     expected = float(_fresnel_complex(c, n, k))
     if math.isfinite(expected):

@@ -568,8 +568,10 @@ def fresnel_conductor(
     b = jnp.where(t >= 0, smaller, larger)
     a_plus_c = a + c
     b2 = b * b
-    # a - c; where a ~ c, from a^2 - c^2 = t + b^2 - c^2 without cancellation
-    near = jnp.abs(a - c) < 0.5 * a_plus_c
+    # a - c; where a ~ c, from a^2 - c^2 = t + b^2 - c^2 without cancellation. Only where
+    # t >= 0: for t < 0, b is the large root and e2m1 + b^2 cancels, while a = n k / b is
+    # accurate itself (hypothesis found F = 1.13 at c = eps, n = 0.5, k = eps)
+    near = (t >= 0) & (jnp.abs(a - c) < 0.5 * a_plus_c)
     a_minus_c = jnp.where(near, safe_div(e2m1 + b2, a_plus_c), a - c)
     rs = safe_div(a_minus_c * a_minus_c + b2, a_plus_c * a_plus_c + b2, 1.0)
     ac = a * c
