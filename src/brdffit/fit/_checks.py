@@ -14,15 +14,16 @@ Each check that fails adds a :class:`~brdffit.fit._result.FitWarning` to
     value it belongs to: the data do not tell the parameters apart.
 ``energy``
     the directional albedo exceeds 1 (by more than the quadrature's 2e-3) at one of the
-    view angles 0, 30, 60, 75 and 85 degrees (:func:`brdffit.albedo`).
+    view angles 0, 30, 60, 75 and 85 degrees (:func:`brdffit.albedo`; see
+    :func:`energy_albedo` for the rule).
 ``lobe-off``
     the data hold a highlight (their 99.9th percentile over the samples is more than 3x
     their median) and the fit hardly any: its own peak above its median, at the same
     samples, is below 1 % of the data's. A specular lobe switched off.
 ``dark``
     over most directions the fit is less than half as bright as the data: the median of
-    ``f`` weighted by the samples' measure (``weight^2``; the peak does not move it),
-    fit against data. This is a plastic fitted black, its light all in a pin-point
+    ``f`` (the channel mean) over the used samples (the peak does not move it), fit
+    against data. This is a plastic fitted black, its light all in a pin-point
     highlight.
 """
 
@@ -30,16 +31,44 @@ from __future__ import annotations
 
 import math
 
+import jax
+import jax.numpy as jnp
 import numpy as np
 
+from .._albedo import albedo
 from .._parameters import show
 from ._result import FitWarning
 
 #: View angles (degrees) of the energy check.
 ALBEDO_ANGLES_DEG = (0.0, 30.0, 60.0, 75.0, 85.0)
 _ALBEDO_TOL = 2e-3
+#: The energy check's quadrature: a coarse rule first, the fine one only where the coarse
+#: albedo comes within ``_COARSE_MARGIN`` of 1 (the coarse rule's error was at most 1.7e-3
+#: against a 512 rule, for Beckmann, GGX and Blinn-Phong lobes down to alpha = 0.01).
+_COARSE_N, _FINE_N, _COARSE_MARGIN = 32, 64, 0.02
 _RHO_MAX = 0.999
 _CONTRAST = 3.0
+
+
+def energy_albedo(model, dtype) -> jax.Array:
+    """The directional albedo ``(V, C)`` at :data:`ALBEDO_ANGLES_DEG` (jittable).
+
+    The coarse rule (``2 * 32^2`` nodes) costs a quarter of the fine one (``2 * 64^2``),
+    which is as much as the solve of a 1e3-sample fit; the fine rule is evaluated only
+    where the coarse albedo is within ``_COARSE_MARGIN`` of 1 (under ``vmap`` both are).
+    """
+    angles = jnp.deg2rad(jnp.asarray(ALBEDO_ANGLES_DEG, dtype))
+    coarse = albedo(model, angles, n=_COARSE_N)
+    return jax.lax.cond(
+        jnp.max(coarse) > 1.0 - _COARSE_MARGIN,
+        lambda: albedo(model, angles, n=_FINE_N),
+        lambda: coarse,
+    )
+
+
+def highlight_quantiles(lum: np.ndarray) -> np.ndarray:
+    """The median and the 99.9th percentile of each row of ``lum`` (``(R, n)`` -> ``(2, R)``)."""
+    return np.percentile(lum, [50.0, 99.9], axis=-1)
 
 
 def _at_bound(constraint, x: np.ndarray) -> np.ndarray:
@@ -51,12 +80,6 @@ def _at_bound(constraint, x: np.ndarray) -> np.ndarray:
     # (a red kd of 4e-19 beside green and blue of 3e-3), or within 1e-12 absolutely
     gap = x - lo
     return gap <= max(1e-6 * float(np.max(np.abs(gap))), 1e-12 * max(1.0, abs(lo)))
-
-
-def _weighted_median(x: np.ndarray, w: np.ndarray) -> float:
-    order = np.argsort(x)
-    cum = np.cumsum(w[order])
-    return float(x[order][np.searchsorted(cum, 0.5 * cum[-1])])
 
 
 def _indexed(name: str, shape, k: int) -> str:
@@ -129,15 +152,13 @@ def checks(layout, values: dict, stderr: dict, correlation, out: dict, data: dic
             )
         )
 
-    f, ref = np.asarray(out["f"], np.float64), np.asarray(data["values"], np.float64)
-    weight = np.asarray(data["weight"], np.float64)
-    used = weight > 0
-    lum_f, lum_ref = f[:, used].mean(0), ref[:, used].mean(0)
-    med = np.median(lum_ref)
+    # the highlight and brightness checks on the channel mean over the used samples
+    used = np.asarray(data["weight"]) > 0
+    lum = np.stack([np.asarray(out["lum"], np.float64), np.asarray(data["values"]).mean(0)])
+    (med_f, med), (peak_f, peak) = highlight_quantiles(lum if used.all() else lum[:, used])
     if med > 0:
-        contrast_ref = np.percentile(lum_ref, 99.9) / med
-        med_f = np.median(lum_f)
-        contrast_f = np.percentile(lum_f, 99.9) / med_f if med_f > 0 else 0.0
+        contrast_ref = peak / med
+        contrast_f = peak_f / med_f if med_f > 0 else 0.0
         if contrast_ref > _CONTRAST and (contrast_f - 1.0) < 0.01 * (contrast_ref - 1.0):
             warnings.append(
                 FitWarning(
@@ -147,11 +168,11 @@ def checks(layout, values: dict, stderr: dict, correlation, out: dict, data: dic
                     "switched off",
                 )
             )
-    if med > 0 and np.median(lum_f) < 0.5 * med:
+    if med > 0 and med_f < 0.5 * med:
         warnings.append(
             FitWarning(
                 "dark",
-                f"over most directions the fit is {np.median(lum_f) / med:.3g}x "
+                f"over most directions the fit is {med_f / med:.3g}x "
                 "as bright as the data (the median of f over the samples)",
             )
         )

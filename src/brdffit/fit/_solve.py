@@ -30,9 +30,8 @@ import lineax as lx
 import numpy as np
 import optimistix as optx
 
-from .._albedo import albedo
 from .._aot import cached_compile, fingerprint
-from ._checks import ALBEDO_ANGLES_DEG
+from ._checks import energy_albedo
 from ._guess import grid_search
 from ._layout import Layout
 from ._residual import model_values, residual_fn, with_scale
@@ -129,10 +128,9 @@ def _summary(config, y, r, lin, template, data, result, steps, cost, costs) -> d
     rmse = jnp.sqrt(jnp.sum(jnp.where(used, (f - data["values"]) ** 2, 0.0), 1) / count)
     rr = r.reshape(f.shape[0], -1)[:, : f.shape[1]]  # the data's rows (no energy rows)
     rmse_metric = jnp.sqrt(jnp.sum(rr * rr, 1) / count) * data["scale"]
-    angles = jnp.deg2rad(jnp.asarray(ALBEDO_ANGLES_DEG, f.dtype))
     return {
-        "f": f,  # the fitted model at the samples, for the checks (fit/_checks.py)
-        "albedo": albedo(layout.model(y, template), angles),
+        "lum": jnp.mean(f, 0),  # the fit's channel mean at the samples, for the checks
+        "albedo": energy_albedo(layout.model(y, template), f.dtype),
         "y": y,
         "values": layout.flat_physical(y),
         # the covariances' pieces, for the host (see _uncertainty)
