@@ -154,6 +154,83 @@ def ladder_section(which: str) -> dict:
     return {"table": sel.table(), "png": png, "selection": sel.to_dict()}
 
 
+def _synth_gold(tmp: str) -> str:
+    """A MERL-format file of a GGX gold over a weak diffuse base, written by data_synth."""
+    gold = bf.GGX(kd=[0.02, 0.015, 0.01], ks=[1.0, 0.78, 0.35], alpha=0.12, eta=1.8)
+    path = os.path.join(tmp, "synth.binary")
+    ds.save(ds.synthesize(gold, ds.merl_grid(), noise=0.01, seed=0), path)
+    return path
+
+
+def _rel_dev(a: dict, b: dict) -> float:
+    """Largest relative difference of the parameters of ``a`` from those of ``b``."""
+    out = 0.0
+    for k, v in b.items():
+        v = np.asarray(v, np.float64)
+        d = np.abs(np.asarray(a[k], np.float64) - v) / np.maximum(np.abs(v), 1e-12)
+        out = max(out, float(np.max(d)))
+    return out
+
+
+def quality_section() -> dict:
+    """The presets of brdffit.fit and brdffit.render, each measured end to end, and the
+    multistart counts they choose between."""
+    from brdffit._quality import QUALITIES
+
+    out = {"fit": {}, "multistart": {}, "render": {}}
+    with tempfile.TemporaryDirectory() as tmp:
+        path = _synth_gold(tmp)
+        table = bf.load(path, table=True)
+        samples = bf.load(path)
+    cayman = bf.load(os.path.join(HERE, "..", "tests", "data", "cayman.brdf"))
+    scene = bf.default_scene()
+    # multistart: the cost each count reaches (relative to the lowest), 10,000 samples
+    from brdffit._quality import quality_subsample
+
+    for name, s in (("cayman.brdf", cayman), ("synth gold", samples)):
+        s = quality_subsample(s, 10_000, 80.0)
+        rows = []
+        for ms in (1, 2, 4, 8, 16):
+            res = bf.fit(s, "cook-torrance", multistart=ms)
+            rows.append({"multistart": ms, "cost": res.cost, "seconds": res.seconds,
+                         "compile": res.compile_seconds,
+                         "converged": bool(res.converged)})  # fmt: skip
+        best = min(r["cost"] for r in rows)
+        for r in rows:
+            r["excess"] = r["cost"] / best - 1
+        out["multistart"][name] = rows
+    # the fit presets on the synth table (1.1 million cells, 909,696 in the fit domain)
+    fits = {}
+    for q in reversed(QUALITIES):
+        t = time.perf_counter()
+        res = bf.fit(samples, "cook-torrance", quality=q)
+        wall = time.perf_counter() - t
+        fid = bf.fidelity(table, res.model, scene, size=128)
+        fits[q] = res
+        out["fit"][q] = {
+            "n_samples": int(res.n_samples), "starts": len(res.start_costs),
+            "seconds": res.seconds, "compile": res.compile_seconds, "wall": wall,
+            "converged": bool(res.converged), "mean": fid.delta_e_mean, "p95": fid.delta_e_p95,
+            "dev": _rel_dev(res.params, fits["exact"].params),
+        }  # fmt: skip
+    # the render presets: the exact fit's model at 256 px, time after compilation
+    model = fits["exact"].model
+    ref = np.asarray(bf.render(model, "exact", size=256, scene=scene, dtype=np.float32))
+    lit = ref.sum(-1) > 0
+    for q in QUALITIES:
+        fn = lambda q=q: bf.render(model, size=256, scene=scene, dtype=np.float32, quality=q)  # noqa: E731
+        jax.block_until_ready(fn())
+        times = []
+        for _ in range(10):
+            t = time.perf_counter()
+            img = jax.block_until_ready(fn())
+            times.append(time.perf_counter() - t)
+        img = np.asarray(img)
+        err = float(np.sqrt(np.mean((img[lit] - ref[lit]) ** 2) / np.mean(ref[lit] ** 2)))
+        out["render"][q] = {"ms": 1e3 * float(np.median(times)), "error": err}
+    return out
+
+
 def _plot(name, xs, ys, labels, xlabel, ylabel, logy=True):
     from brdffit.select._plot import _figure, save_png
 
@@ -265,6 +342,47 @@ def main(argv=None) -> int:
                       "Default candidates, 2,000 samples, 3 folds, the default scene at 64 px.",
                       "", "```", lad["table"], "```", "", f"![ladder]({lad['png']})",
                       ""]  # fmt: skip
+    qs = _section(raw, "quality", quality_section)
+    from brdffit._quality import FIT_QUALITY, RENDER_QUALITY
+
+    lines += ["## 5. Quality presets", "",
+              "`brdffit.fit(..., quality=Q)` with Cook-Torrance on the data_synth GGX gold "
+              "MERL table of 4.2 (every cell read: 909,696 in the fit domain); error: ΔE00 "
+              "of the fit against the table (brdffit.fidelity, the default scene, 128 px) and "
+              "the largest relative parameter difference from the `exact` fit. Solve time "
+              "after compilation (compile apart), single runs.", "",
+              "| preset | settings | samples | starts | solve s | compile s | converged | "
+              "ΔE00 mean | ΔE00 p95 | param. diff. |",
+              "|---|---|---|---|---|---|---|---|---|---|"]  # fmt: skip
+    for q, r in qs["fit"].items():
+        p = FIT_QUALITY[q]
+        dt = p["dtype"] or "the samples' dtype"
+        n = "all samples" if p["samples"] is None else f"{p['samples']:,} samples"
+        lines.append(
+            f"| {q} | {dt}, {n}, multistart {p['multistart']} | "
+            f"{r['n_samples']:,} | {r['starts']} | {r['seconds']:.2f} | {r['compile']:.1f} | "
+            f"{'yes' if r['converged'] else 'NO'} | {r['mean']:.3f} | {r['p95']:.3f} | "
+            f"{r['dev']:.2e} |"
+        )
+    lines += ["", "Starts: the final cost of Cook-Torrance from `multistart` starts, 10,000 "
+              "samples, float64, relative to the lowest of the five counts.", "",
+              "| table | " + " | ".join(f"multistart {r['multistart']}" for r in
+                                        next(iter(qs["multistart"].values()))) + " |",
+              "|---|" + "---|" * 5]  # fmt: skip
+    for name, rows in qs["multistart"].items():
+        cells = [f"{r['excess']:.1e} ({r['seconds']:.2f} s + {r['compile']:.0f} s)" for r in rows]
+        lines.append(f"| {name} | " + " | ".join(cells) + " |")
+    lines += ["", "Each cell: the excess cost (solve s + compile s).", "",
+              "`brdffit.render(model, quality=Q)` at 256 px (the `exact` fit above, the "
+              "default scene, float32): median of 10 renders after compilation; error: "
+              "relative RMS against `exact` over the pixels it lights.", "",
+              "| preset | shading | tessellation | ms | rel. RMS error |",
+              "|---|---|---|---|---|"]  # fmt: skip
+    for q, r in qs["render"].items():
+        p = RENDER_QUALITY[q]
+        tess = p["tessellation"]["uv-sphere"] if p["tessellation"] else "-"
+        lines.append(f"| {q} | {p['shading']} | {tess} | {r['ms']:.1f} | {r['error']:.4f} |")
+    lines += [""]
     secs = raw.get("seconds", {})
     lines += ["Wall time per section: " + ", ".join(f"{k} {v:.0f} s" for k, v in secs.items()),
               ""]  # fmt: skip

@@ -17,7 +17,9 @@ times the fitter's) and the mean colour difference of the rendered fit (CIEDE200
 by no more than 0.1, on every development table and seed measured
 (benchmarks/results/fit_samples.md). An RGL table is sampled at --samples direction
 pairs. CSV, Cornell and NPZ tables are fitted whole. Only samples with theta_i and
-theta_o at or below --max-theta (default 80 degrees) are fitted.
+theta_o at or below --max-theta (default 80 degrees) are fitted. --quality draft,
+default or exact sets --float32, --samples and --multistart together (measured in
+benchmarks/results/tradeoff.md, section 5); an option given explicitly wins.
 
 Printed per table: parameters ± standard errors (sandwich covariance), the RMSE of f
 in sr^-1 and the RMSE of the fitted metric, each labelled, convergence, and the solve
@@ -44,6 +46,7 @@ examples:
   brdffit fit merl/*.binary --out-dir fits/             # a whole database
   brdffit fit merl/*.binary --out-dir fits/ --resume    # after an interruption
   brdffit fit gold.binary --all-samples --strict
+  brdffit fit gold.binary --quality draft              # float32, 10,000 cells, 1 start
   brdffit fit cayman.brdf --model coupled-cook-torrance
   brdffit fit gold.csv --fresnel schlick --fixed eta=1.5 --metric log
   brdffit fit gold.csv --per-channel eta --bounds m=0.01,0.5 --init m=0.1
@@ -64,6 +67,15 @@ HELP = "fit an analytic BRDF model to measured tables (JSON out)"
 __doc__ = __doc__.replace("{samples:,}", f"{DEFAULT_SAMPLES:,}")
 
 _SOLVERS = ("levenberg-marquardt", "dogleg")
+
+#: brdffit.fit's quality presets as this command applies them (brdffit._quality.FIT_QUALITY,
+#: spelled out so that --help does not import JAX; tested equal): float32, the cells of
+#: each MERL table (direction pairs of each RGL table) fitted (None: all) and the starts.
+QUALITY = {
+    "draft": {"float32": True, "samples": 10_000, "multistart": 1},
+    "default": {"float32": False, "samples": DEFAULT_SAMPLES, "multistart": 8},
+    "exact": {"float32": False, "samples": None, "multistart": 8},
+}
 
 
 def _assignment(text: str) -> tuple[str, list[float]]:
@@ -162,8 +174,14 @@ def add_arguments(parser: argparse.ArgumentParser) -> None:
         help="fit one value per channel of a shared parameter (repeatable), e.g. eta",
     )  # fmt: skip
     model.add_argument(
-        "--multistart", type=int, default=8, metavar="N",
-        help="starting points explored (default 8)",
+        "--quality", default=None, metavar="Q",
+        help="preset of --float32, --samples and --multistart: draft (float32, 10,000 "
+        "samples, 1 start), default (float64, the --samples default, 8 starts) or exact "
+        "(float64, every sample, 8 starts); an option given explicitly wins (default: default)",
+    )  # fmt: skip
+    model.add_argument(
+        "--multistart", type=int, default=None, metavar="N",
+        help="starting points explored (default 8; 1 with --quality draft)",
     )  # fmt: skip
     model.add_argument(
         "--max-steps", type=int, default=256, metavar="N",
@@ -227,9 +245,32 @@ def add_arguments(parser: argparse.ArgumentParser) -> None:
     )
 
 
+def apply_quality(args) -> None:
+    """Fill the options that --quality sets and the command line left unset (in place)."""
+    q = "default" if args.quality is None else args.quality
+    if q not in QUALITY:
+        raise ValueError(f"--quality must be one of {', '.join(QUALITY)}, got {q!r}")
+    preset = QUALITY[q]
+    if args.multistart is None:
+        args.multistart = preset["multistart"]
+    if args.samples is None and not args.all_samples:
+        if preset["samples"] is not None:
+            args.samples = preset["samples"]
+        else:
+            rgl = [t for t in args.tables if t.lower().endswith(".bsdf")]
+            if rgl:
+                raise ValueError(
+                    f"--quality {q}: fits every sample, but {rgl[0]} is an RGL table, which "
+                    "has no cells to take all of; give --samples N"
+                )
+            args.all_samples = True
+    args.float32 = args.float32 or preset["float32"]
+
+
 def run(args) -> int:
     import jax  # set up by brdffit.cli.configure_jax (one XLA thread, inline dispatch)
 
+    apply_quality(args)
     if not args.float32:
         jax.config.update("jax_enable_x64", True)
 

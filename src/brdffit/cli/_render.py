@@ -21,6 +21,10 @@ HELP = "render a fit JSON or a MERL table on a sphere (EXR, optional PNG)"
 
 SHADINGS = ("flat", "gouraud", "phong", "exact")
 
+#: brdffit.render's quality presets (brdffit._quality.QUALITIES, spelled out so that --help
+#: does not import JAX; tested equal).
+QUALITIES = ("draft", "default", "exact")
+
 
 def _light_dir(text: str):
     try:
@@ -67,6 +71,13 @@ def add_scene_arguments(parser, *, default_shading: str) -> None:
 def add_arguments(parser) -> None:
     parser.add_argument("source", help="fit JSON (from 'brdffit fit') or MERL .binary")
     add_scene_arguments(parser, default_shading="phong")
+    parser.set_defaults(shading=None)  # unset: the --quality preset's (phong by default)
+    parser.add_argument(
+        "--quality", default=None, metavar="Q",
+        help="preset of --shading and --tessellation: draft (phong, 8 rings), default "
+        "(phong, 32 rings) or exact (the ray-cast sphere; phong on an OBJ); an option "
+        "given explicitly wins (default: default)",
+    )  # fmt: skip
     parser.add_argument("--out", required=True, help="output EXR (linear float32 R, G, B)")
     parser.add_argument("--png", default=None, help="also write an sRGB PNG here")
 
@@ -94,9 +105,17 @@ def render_args(model, args):
 
     import brdffit as bf
 
+    from .._quality import render_quality
+
     if args.size <= 0:
         raise ValueError(f"--size must be a positive integer, got {args.size}.")
+    quality = getattr(args, "quality", None)  # 'compare' has no --quality
+    if quality is not None and quality not in QUALITIES:
+        raise ValueError(f"--quality must be one of {', '.join(QUALITIES)}, got {quality!r}")
     scene = bf.default_scene(light_dir=_light_dir(args.light_dir))
+    q = render_quality(quality, shading=args.shading, tessellation=args.tessellation,
+                       mesh=args.mesh)  # fmt: skip
+    args.shading = q["shading"]  # as rendered, for the report line
     if args.shading == "exact":
         mesh = bf.uv_sphere(2)  # exact ray-casts the analytic unit sphere behind it
     elif args.mesh.lower().endswith(".obj"):
@@ -104,7 +123,7 @@ def render_args(model, args):
     else:
         mesh = args.mesh  # a sphere's name; bf.render refuses any other
     image = bf.render(
-        model, args.shading, mesh, tessellation=args.tessellation, size=args.size, scene=scene
+        model, args.shading, mesh, tessellation=q["tessellation"], size=args.size, scene=scene
     )
     return np.asarray(image, np.float32)
 

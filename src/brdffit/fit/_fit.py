@@ -34,6 +34,7 @@ import numpy as np
 
 from .._models import AbstractBRDF, with_values
 from .._parameters import show
+from .._quality import fit_quality, quality_subsample
 from .._registry import model_class
 from .._samples import Samples
 from .._version import __version__
@@ -470,7 +471,7 @@ def fit(
     fixed=(),
     bounds: dict | None = None,
     per_channel=(),
-    multistart: int = 8,
+    multistart: int | None = None,
     dtype=None,
     max_steps: int = 256,
     max_theta: float = 80.0,
@@ -478,6 +479,7 @@ def fit(
     energy: str = "free",
     throw: bool = False,
     model_options: dict | None = None,
+    quality: str | None = None,
 ) -> FitResult:
     """Fit an analytic BRDF to ``samples`` by nonlinear least squares (optimistix).
 
@@ -496,8 +498,9 @@ def fit(
         bounds: ``{name: (lo, hi)}`` narrowing a parameter's declared range (``None``
             keeps an end).
         per_channel: shared parameters to fit one value per channel (e.g. ``("eta",)``).
-        multistart: number of starting points, explored together in one batched solve.
-        dtype: computation dtype (default: that of ``samples.values``).
+        multistart: number of starting points, explored together in one batched solve
+            (default: the preset's, else 8).
+        dtype: computation dtype (default: the preset's, else that of ``samples.values``).
         max_steps: optimistix step limit.
         max_theta: fit only samples with ``theta_i, theta_o <= max_theta`` degrees.
         covariance: ``"sandwich"`` (HC0, default) or ``"classic"`` for ``.stderr``.
@@ -507,6 +510,11 @@ def fit(
         throw: raise ``RuntimeError`` when the fit does not converge.
         model_options: static options of a model given by name or class, e.g.
             ``{"fresnel": "schlick"}``.
+        quality: a preset of dtype, samples fitted and starts: ``"draft"`` (float32,
+            10,000 samples, 1 start), ``"default"`` (the samples' dtype, 100,000, 8) or
+            ``"exact"`` (float64, all, 8); ``multistart`` and ``dtype`` given here win over
+            it. The samples are a seeded random draw in the fit domain when the table has
+            more. ``None``: no preset, every sample (see the README's "Quality presets").
 
     Returns:
         A :class:`FitResult`; ``.model`` is the fitted model object.
@@ -514,6 +522,10 @@ def fit(
     Raises:
         ValueError: bad input (unknown names, NaN values, too few samples, ...).
     """
+    q = fit_quality(quality, multistart=multistart, dtype=dtype)
+    multistart, dtype = q["multistart"], q["dtype"]
+    if isinstance(samples, Samples):
+        samples = quality_subsample(samples, q["samples"], max_theta)
     problem = prepare(
         samples,
         model,

@@ -5,6 +5,7 @@ from __future__ import annotations
 from jax import Array
 from jaxtyping import Float
 
+from .._quality import render_quality
 from ._mesh import Mesh, icosphere, uv_sphere
 from ._scene import Scene
 from ._shading import SHADERS
@@ -35,27 +36,36 @@ def _build_mesh(mesh: Mesh | str | None, tessellation: int | None) -> Mesh:
 
 def render(
     model,
-    shading: str = "phong",
+    shading: str | None = None,
     mesh: Mesh | str | None = "uv-sphere",
     *,
     tessellation: int | None = None,
     size: int = 256,
     scene: Scene | None = None,
     dtype=None,
+    quality: str | None = None,
 ) -> Float[Array, "size size c"]:
     """Render ``model`` on a mesh in the default (or given) scene; radiance ``(size, size, C)``.
 
     Args:
         model: any brdffit model (or a measured table called as ``model(wi, wo)``).
-        shading: ``"flat"``, ``"gouraud"``, ``"phong"`` or ``"exact"``.
+        shading: ``"flat"``, ``"gouraud"``, ``"phong"`` or ``"exact"`` (default: the
+            preset's, else ``"phong"``).
         mesh: ``"uv-sphere"``, ``"icosphere"`` or a :class:`Mesh` (an OBJ file:
             ``brdffit.load_obj(path)``).
-        tessellation: rings (UV sphere) or subdivisions (icosphere), defaults in
-            :data:`DEFAULT_TESSELLATION`; ignored for a Mesh.
+        tessellation: rings (UV sphere) or subdivisions (icosphere), defaults: the
+            preset's, else :data:`DEFAULT_TESSELLATION`; ignored for a Mesh.
         size: image side in pixels.
         scene: camera and lights; :func:`default_scene` when ``None``.
         dtype: float dtype of the computation.
+        quality: a preset of shading and tessellation: ``"draft"`` (Phong, 8 UV-sphere
+            rings or 1 icosphere subdivision), ``"default"`` (Phong, 32 rings or 3
+            subdivisions) or ``"exact"`` (the ray-cast analytic sphere; Phong on a given
+            Mesh); ``shading`` and ``tessellation`` given here win over it. ``None``: no
+            preset (see the README's "Quality presets").
     """
+    q = render_quality(quality, shading=shading, tessellation=tessellation, mesh=mesh)
+    shading, tessellation = q["shading"], q["tessellation"]
     if shading not in SHADERS:
         options = ", ".join(repr(s) for s in SHADERS)
         raise ValueError(f"`render(shading=...)` must be one of {options}, got {shading!r}.")
