@@ -16,6 +16,10 @@ Sections (each time against error, Pareto fronts in the PNGs):
 4. **the model ladder** (brdffit.select's default candidates) on the Cornell cayman.brdf
    and on a MERL-format table written by data_synth (GGX conductor-like gold over a weak
    diffuse base), 2,000 samples, 3 folds, the default scene at 64 pixels.
+5. **quality presets**: brdffit.fit's and brdffit.render's presets end to end on the
+   data_synth table (every cell read), and the final cost against the start count.
+6. **where select's time goes**: the default ladder on cayman.brdf at the test suite's
+   settings, compile, solve and render time per candidate.
 
 Shading mode x tessellation x resolution is measured by benchmarks/render_tradeoff.py
 (results/render_tradeoff.md), and MERL sample counts up to a full table by
@@ -231,6 +235,33 @@ def quality_section() -> dict:
     return out
 
 
+def select_time_section() -> dict:
+    """Where the time of ``select`` goes on cayman.brdf with the default ladder, at the
+    settings of tests/test_select.py (336 samples, 3 folds, 40 px): per candidate the
+    fit and cross-validation wall time, the compile time of its fit programs (the full
+    fit's and the folds', which share one program and wait for its compilation), the
+    solves, and the render of its scene image."""
+    source = bf.load(os.path.join(HERE, "..", "tests", "data", "cayman.brdf"))
+    marks = []
+    t0 = time.perf_counter()
+    sel = bf.select(source, None, folds=3, size=40, n_samples=336,
+                    progress=lambda msg: marks.append((time.perf_counter(), msg)))  # fmt: skip
+    total = time.perf_counter() - t0
+    marks.append((time.perf_counter(), "end"))
+    renders = {m[len("rendering "):]: marks[i + 1][0] - t for i, (t, m) in enumerate(marks[:-1])
+               if m.startswith("rendering ")}  # fmt: skip
+    rows = []
+    for c in sel.candidates:
+        fits = [c.fit, *c.cross_validation.fold_fits]
+        rows.append({
+            "label": c.label, "wall": c.seconds,
+            "compile": float(sum(f.compile_seconds for f in fits)),
+            "solve": float(sum(f.seconds for f in fits)),
+            "render": renders.get(c.label, float("nan")), "converged": bool(c.converged),
+        })  # fmt: skip
+    return {"total": total, "rows": rows, "chosen": sel.chosen.label}
+
+
 def _plot(name, xs, ys, labels, xlabel, ylabel, logy=True):
     from brdffit.select._plot import _figure, save_png
 
@@ -383,6 +414,24 @@ def main(argv=None) -> int:
         tess = p["tessellation"]["uv-sphere"] if p["tessellation"] else "-"
         lines.append(f"| {q} | {p['shading']} | {tess} | {r['ms']:.1f} | {r['error']:.4f} |")
     lines += [""]
+
+    st = _section(raw, "select time", select_time_section)
+    lines += ["## 6. Where the time of `select` goes", "",
+              "`bf.select(cayman, None, folds=3, size=40, n_samples=336)`: the default ladder "
+              "at the settings of tests/test_select.py. Seconds per candidate: fit and "
+              "cross-validation with its cost timing (wall), of which compiling its two fit "
+              "programs (the guess and the solve, which the full fit and the 3 folds share), "
+              "and the rest (solves, residuals, checks, ns/sample); then its scene render "
+              "(wall, with compilation).", "",
+              "| candidate | fit + CV s | compile s | rest s | render s |",
+              "|---|---|---|---|---|"]  # fmt: skip
+    for r in st["rows"]:
+        lines.append(f"| {r['label']} | {r['wall']:.1f} | {r['compile']:.1f} | "
+                     f"{r['wall'] - r['compile']:.1f} | {r['render']:.1f} |")  # fmt: skip
+    tot = {k: sum(r[k] for r in st["rows"]) for k in ("wall", "compile", "render")}
+    lines += [f"| **all** | {tot['wall']:.1f} | {tot['compile']:.1f} | "
+              f"{tot['wall'] - tot['compile']:.1f} | {tot['render']:.1f} |", "",
+              f"Total {st['total']:.0f} s; chosen: {st['chosen']}.", ""]  # fmt: skip
     secs = raw.get("seconds", {})
     lines += ["Wall time per section: " + ", ".join(f"{k} {v:.0f} s" for k, v in secs.items()),
               ""]  # fmt: skip
