@@ -67,8 +67,14 @@ def energy_albedo(model, dtype) -> jax.Array:
 
 
 def highlight_quantiles(lum: np.ndarray) -> np.ndarray:
-    """The median and the 99.9th percentile of each row of ``lum`` (``(R, n)`` -> ``(2, R)``)."""
-    return np.percentile(lum, [50.0, 99.9], axis=-1)
+    """The median and the 99.9th percentile of each row of ``lum`` (``(R, n)`` -> ``(2, R)``).
+
+    The order statistics at ``q (n - 1)`` rounded down (numpy's ``method="lower"``), from
+    one partition of each row.
+    """
+    n = lum.shape[-1]
+    kth = [int(q * (n - 1)) for q in (0.5, 0.999)]
+    return np.partition(lum, kth, axis=-1)[..., kth].T
 
 
 def _at_bound(constraint, x: np.ndarray) -> np.ndarray:

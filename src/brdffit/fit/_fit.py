@@ -321,7 +321,7 @@ def _domain(samples: Samples, values: np.ndarray, max_theta: float) -> tuple[dic
         weight = np.ones(len(values))
     used = weight > 0
     n_used = int(np.count_nonzero(used))
-    if n_used > 0 and not np.any(values[used] != 0):
+    if n_used > 0 and not np.any(values if n_used == len(used) else values[used]):
         raise ValueError(
             "`fit(samples)`: every value in the fit domain is zero; there is nothing to fit."
         )
@@ -371,10 +371,10 @@ def guess(problem: Problem):
     Returns the compile time as well: ``(guessed, compile_seconds)``.
     """
     layout = problem.config.layout
-    params = problem.template.parameters()
     todo = [n for n in layout.names if n not in problem.given]
     if not todo:
         return None, 0.0
+    params = _method(problem.template, "parameters")()
     linear = tuple(n for n in todo if params[n].linear)
     gridded = tuple(n for n in todo if not params[n].linear and params[n].grid)
     if not linear and not gridded:
