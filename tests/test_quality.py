@@ -187,3 +187,35 @@ def test_cli_bad_quality_is_one_line_and_exit_1(fitted, tmp_path, capsys, cmd):
     err = capsys.readouterr().err.strip()
     assert err.count("\n") == 0 and err.startswith(f"brdffit {cmd}: error: --quality")
     assert all(q in err for q in QUALITIES) and "'best'" in err
+
+
+def test_cli_fit_quality_fills_only_the_options_left_unset():
+    from argparse import Namespace
+
+    from brdffit.cli._fit import apply_quality
+
+    def args(**kw):
+        base = dict(quality=None, multistart=None, samples=None, all_samples=False,
+                    float32=False, tables=["gold.binary"])  # fmt: skip
+        return Namespace(**{**base, **kw})
+
+    a = args()
+    apply_quality(a)  # no --quality: the command's defaults, as before presets existed
+    assert (a.multistart, a.samples, a.all_samples, a.float32) == (8, 100_000, False, False)
+    a = args(quality="draft")
+    apply_quality(a)
+    assert (a.multistart, a.samples, a.all_samples, a.float32) == (1, 10_000, False, True)
+    a = args(quality="draft", samples=500, multistart=2)
+    apply_quality(a)
+    assert (a.multistart, a.samples, a.float32) == (2, 500, True)
+    a = args(quality="exact")
+    apply_quality(a)
+    assert (a.multistart, a.samples, a.all_samples, a.float32) == (8, None, True, False)
+    a = args(quality="exact", float32=True)
+    apply_quality(a)
+    assert a.float32 and a.all_samples
+    with pytest.raises(ValueError, match=r"--quality exact: .*rgl\.bsdf is an RGL table"):
+        apply_quality(args(quality="exact", tables=["gold.binary", "rgl.bsdf"]))
+    a = args(quality="exact", samples=2000, tables=["rgl.bsdf"])
+    apply_quality(a)
+    assert (a.samples, a.all_samples) == (2000, False)
