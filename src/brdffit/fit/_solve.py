@@ -3,12 +3,12 @@
 One jitted program per :class:`SolveConfig` and input shape:
 
 1. **Explore.** With several starts (from the guess's grid search,
-   :mod:`~brdffit.fit._guess`), all of them take up to ``explore_steps`` solver steps
-   together (``jax.vmap`` over ``optx.least_squares``), and the one with the lowest
-   cost is kept. A vmapped while-loop runs every start until the slowest stops, and
-   starts far from a minimum take several times the steps of the kept one
-   (benchmarks/results/notes.md).
-2. **Finish.** The kept start runs to convergence (``optx.least_squares`` again).
+   :mod:`~brdffit.fit._guess`), each takes up to ``explore_steps`` accepted steps, one
+   after another, and the one with the lowest cost is kept.
+2. **Finish.** The kept start runs to convergence. Explore and finish are one loop over
+   one ``optx.least_squares`` whose step budget is an input
+   (:func:`_explore_and_finish`); optimistix's Dogleg, which has no budget, explores
+   with its starts vmapped and finishes in a second solve.
 3. **Summary.** At the solution: the pieces of the covariances (per-channel Gram
    matrices of one linearisation, :func:`~brdffit.fit._solver.channel_normal`), the RMSE per
    channel in sr^-1 and in the metric's units, the costs and optimistix's result.
@@ -66,8 +66,8 @@ class SolveConfig:
     energy: str = "free"
 
 
-def make_solver(config: SolveConfig):
-    """The optimistix solver of ``config``.
+def make_solver(config: SolveConfig, budget=None):
+    """The optimistix solver of ``config`` (``budget``: see :class:`NormalDescent`).
 
     ``"levenberg-marquardt"`` is brdffit's
     (:class:`~brdffit.fit._solver.LevenbergMarquardt`); ``"dogleg"`` is optimistix's own,
@@ -78,7 +78,7 @@ def make_solver(config: SolveConfig):
     layout = config.layout
     if config.solver == "levenberg-marquardt":
         channels = layout.channel_index() if layout.independent else None
-        return LevenbergMarquardt(config.rtol, config.atol, channels)
+        return LevenbergMarquardt(config.rtol, config.atol, channels, budget=budget)
     return optx.Dogleg(rtol=config.rtol, atol=config.atol, linear_solver=lx.SVD())
 
 
@@ -90,28 +90,72 @@ def _cost(fn, y, args):
 def _solve(config: SolveConfig, y0s, template, data) -> dict:
     """Explore, finish and summarise (see the module docstring); ``y0s`` is ``(S, p)``."""
     fn = residual_fn(config.layout, config.metric, config.energy)
-    solver = make_solver(config)
     args = (template, data)
 
-    def least_squares(y0, max_steps):
+    def least_squares(y0, budget, max_steps):
         # the solution's arrays only: its state holds jaxprs, which vmap cannot return
+        solver = make_solver(config, budget)
         sol = optx.least_squares(fn, solver, y0, args, max_steps=max_steps, throw=False)
         return sol.value, sol.stats["num_steps"], sol.result
 
+    n_starts = y0s.shape[0]
     explore = min(config.explore_steps, config.max_steps)
-    if y0s.shape[0] > 1 and explore > 0:
-        ys, steps, _ = jax.vmap(lambda y0: least_squares(y0, explore))(y0s)
+    if n_starts == 1 or explore == 0:
+        y, steps, result = least_squares(y0s[0], None, config.max_steps)
+        costs = None
+    elif config.solver == "levenberg-marquardt":
+        y, steps, result, costs = _explore_and_finish(config, fn, args, y0s, least_squares)
+    else:  # a solver without a step budget: the starts explore together, vmapped
+        ys, steps, _ = jax.vmap(lambda y0: least_squares(y0, None, explore))(y0s)
         costs = jax.vmap(lambda y: _cost(fn, y, args))(ys)
         best = jnp.argmin(jnp.where(jnp.isfinite(costs), costs, jnp.inf))
-        y_start, steps0 = ys[best], steps[best]
-    else:
-        y_start, steps0, costs = y0s[0], 0, None
-    y, steps, result = least_squares(y_start, config.max_steps)
-    steps = steps + steps0
+        y, more, result = least_squares(ys[best], None, config.max_steps)
+        steps = steps[best] + more
     r, lin = jax.linearize(lambda v: fn(v, args), y)
     cost = 0.5 * jnp.sum(r * r)
     costs = cost[None] if costs is None else costs
     return _summary(config, y, r, lin, template, data, result, steps, cost, costs)
+
+
+def _explore_and_finish(config, fn, args, y0s, least_squares):
+    """Each start for ``explore_steps`` accepted steps, then the lowest to convergence.
+
+    One loop over ``S + 1`` solves of a single compiled ``optx.least_squares``, whose
+    step budget is an input: the solver loop is compiled once, not once vmapped for the
+    starts and once more for the finish (half the compile time), and each start stops
+    at its own budget instead of waiting for the slowest.
+    """
+    n_starts = y0s.shape[0]
+    explore = min(config.explore_steps, config.max_steps)
+
+    def body(k, carry):
+        y_best, steps_best, costs, _, _, result = carry
+        finish = k == n_starts
+        y0 = jnp.where(finish, y_best, y0s[jnp.minimum(k, n_starts - 1)])
+        budget = jnp.where(finish, config.max_steps, explore).astype(jnp.int32)
+        y, steps, result_k = least_squares(y0, budget, config.max_steps)
+        steps = steps.astype(jnp.int32)
+        cost = _cost(fn, y, args)
+        cost = jnp.where(jnp.isfinite(cost), cost, jnp.inf)
+        best_cost = jnp.min(jnp.where(jnp.arange(n_starts) < k, costs, jnp.inf))
+        better = jnp.invert(finish) & (cost < best_cost)
+        costs = jnp.where(jnp.arange(n_starts) == k, cost, costs)
+        result = optx.RESULTS.where(finish, result_k, result)
+        return (
+            jnp.where(better, y, y_best),
+            jnp.where(better, steps, steps_best),
+            costs,
+            y,  # after the last pass: the finished solve
+            steps,
+            result,
+        )
+
+    dtype = y0s.dtype
+    zero = jnp.zeros((), jnp.int32)
+    init = (y0s[0], zero, jnp.full((n_starts,), jnp.inf, dtype), y0s[0], zero,
+            optx.RESULTS.successful)
+    _, steps_best, costs, y, steps, result = jax.lax.fori_loop(0, n_starts + 1, body, init)
+    return y, steps + steps_best, result, costs
 
 
 def _summary(config, y, r, lin, template, data, result, steps, cost, costs) -> dict:

@@ -33,6 +33,9 @@ interface: the descent returns a **zero step** when
 - the step it would take moves no coordinate by more than :data:`XTOL` times
   ``atol + rtol |y|`` in the solver's norm (``xtol``).
 
+The same zero step ends a solve whose ``budget`` of accepted steps is spent (the explore
+phase of a multistart fit, :mod:`~brdffit.fit._solve`).
+
 A zero step is accepted by the trust region (:class:`TrustRegion`: optimistix's
 ``ClassicalTrustRegion``, which would accept it too when the residuals at ``y + 0``
 equal those at ``y``; under ``vmap`` XLA evaluated them an ulp apart and the step was
@@ -139,6 +142,7 @@ class _NormalState(eqx.Module):
     y: Array  # the last accepted point
     cost: Array  # 0.5 r^T r there
     exhausted: Array  # no step is worth taking (see NormalDescent.exhausted)
+    count: Array  # points accepted so far, the start included (for the step budget)
 
 
 class NormalDescent(optx.AbstractDescent):
@@ -154,12 +158,16 @@ class NormalDescent(optx.AbstractDescent):
             uses (see :func:`channel_normal`); ``None``: dense (one channel, every
             coordinate its own parameter).
         rtol, atol, norm: the solver's, for the ``xtol`` stop.
+        budget: the most steps to accept; then the descent returns zero steps and the
+            solve ends there (``None``: no limit). An array, so that one compiled solve
+            serves every budget (see :mod:`~brdffit.fit._solve`).
     """
 
     rtol: float
     atol: float
     norm: Callable = optx.max_norm
     channels: tuple[tuple[int, ...], ...] | None = eqx.field(static=True, default=None)
+    budget: Array | None = None
 
     def init(self, y: Array, f_info_struct) -> _NormalState:
         del f_info_struct
@@ -167,7 +175,8 @@ class NormalDescent(optx.AbstractDescent):
         zero = jnp.zeros((), y.dtype)
         ones = jnp.ones((p,), y.dtype)
         inf = zero + jnp.inf
-        return _NormalState(jnp.eye(p, dtype=y.dtype), ones * 0, ones, y, inf, zero > 0)
+        count = jnp.zeros((), jnp.int32)
+        return _NormalState(jnp.eye(p, dtype=y.dtype), ones * 0, ones, y, inf, zero > 0, count)
 
     def query(self, y: Array, f_info: optx.FunctionInfo.ResidualJac, state) -> _NormalState:
         p = y.shape[-1]
@@ -198,7 +207,10 @@ class NormalDescent(optx.AbstractDescent):
         small = jnp.maximum(jnp.abs(actual), jnp.abs(predicted)) <= FTOL * state.cost
         small = small & jnp.isfinite(state.cost)  # the first point has no step before it
         exhausted = (reduction <= FTOL * cost) | small
-        return _NormalState(jtj, jtr, scale.astype(dtype), y, cost, exhausted)
+        count = state.count + 1
+        if self.budget is not None:  # the start is point 1: `budget` steps after it
+            exhausted = exhausted | (count > self.budget)
+        return _NormalState(jtj, jtr, scale.astype(dtype), y, cost, exhausted, count)
 
     def step(self, step_size: Array, state: _NormalState) -> tuple[Array, optx.RESULTS]:
         dtype = state.jtj.dtype
@@ -237,6 +249,8 @@ class NormalDescent(optx.AbstractDescent):
           running to 0 through ``log kd -> -inf``), whose steps in ``u`` stay large while
           they change nothing, and for which the first test fails: the linear model
           promises a reduction that no finite step in ``u`` reaches.
+
+        It is also set once the descent's ``budget`` of accepted steps is spent.
         """
         return state.exhausted
 
@@ -260,7 +274,7 @@ class LevenbergMarquardt(optx.AbstractGaussNewton):
 
     Args:
         rtol, atol: optimistix's Cauchy tolerances (and the descent's ``xtol``).
-        channels: see :class:`NormalDescent`.
+        channels, budget: see :class:`NormalDescent`.
     """
 
     rtol: float
@@ -270,10 +284,12 @@ class LevenbergMarquardt(optx.AbstractGaussNewton):
     search: TrustRegion
     verbose: Callable
 
-    def __init__(self, rtol: float, atol: float, channels=None, norm: Callable = optx.max_norm):
+    def __init__(
+        self, rtol: float, atol: float, channels=None, norm: Callable = optx.max_norm, budget=None
+    ):
         self.rtol = rtol
         self.atol = atol
         self.norm = norm
-        self.descent = NormalDescent(rtol, atol, norm, channels)
+        self.descent = NormalDescent(rtol, atol, norm, channels, budget)
         self.search = TrustRegion(**TRUST_REGION)
         self.verbose = _quiet
