@@ -498,8 +498,8 @@ def fit(
         bounds: ``{name: (lo, hi)}`` narrowing a parameter's declared range (``None``
             keeps an end).
         per_channel: shared parameters to fit one value per channel (e.g. ``("eta",)``).
-        multistart: number of starting points, explored together in one batched solve
-            (default: the preset's, else 8).
+        multistart: number of starting points; each takes a few steps, and the best
+            one runs to convergence (default: the preset's, else 8).
         dtype: computation dtype (default: the preset's, else that of ``samples.values``).
         max_steps: optimistix step limit.
         max_theta: fit only samples with ``theta_i, theta_o <= max_theta`` degrees.
