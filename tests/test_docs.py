@@ -15,6 +15,7 @@ link or anchor and on a page that is not in the nav.
 from __future__ import annotations
 
 import importlib
+import importlib.util
 import pathlib
 import re
 import types
@@ -49,13 +50,22 @@ def _public(modname: str) -> list[str]:
 
 
 def _resolve(ident: str):
-    """The object at a dotted path: the longest importable module prefix, then getattr."""
+    """The object at a dotted path: the longest importable module prefix, then getattr.
+
+    A folder without ``__init__.py`` is not a module here: ``data_synth/recipes/`` holds
+    TOML files, and importing it as a namespace package would bind it over the function
+    ``data_synth.recipes``.
+    """
     parts = ident.split(".")
     for i in range(len(parts), 0, -1):
+        name = ".".join(parts[:i])
         try:
-            obj = importlib.import_module(".".join(parts[:i]))
+            spec = importlib.util.find_spec(name)
         except ImportError:
             continue
+        if spec is None or (spec.origin is None and i > 1):
+            continue
+        obj = importlib.import_module(name)
         for p in parts[i:]:
             obj = getattr(obj, p)
         return obj

@@ -168,7 +168,7 @@ def settings_from_args(args) -> Settings:
             )
         init[name] = v
 
-    if args.multistart < 1:
+    if args.multistart is not None and args.multistart < 1:
         raise ValueError(f"--multistart must be at least 1, got {args.multistart}")
     if args.max_steps < 1:
         raise ValueError(f"--max-steps must be at least 1, got {args.max_steps}")

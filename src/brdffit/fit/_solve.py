@@ -253,20 +253,28 @@ class Compiled:
 
     def __init__(self):
         self._programs: dict = {}
-        self._lock = threading.Lock()
+        self._locks: dict = {}  # one per program being compiled
+        self._lock = threading.Lock()  # guards the two dicts
 
     def call(self, key, fn, *args):
         leaves, treedef = jax.tree_util.tree_flatten(args)
         shapes = tuple((np.shape(a), str(getattr(a, "dtype", type(a)))) for a in leaves)
         full = (key, treedef, shapes)
         seconds = 0.0
-        with self._lock:  # one thread compiles; the others wait for it, then reuse it
+        with self._lock:
             program = self._programs.get(full)
-            if program is None:
-                t0 = time.perf_counter()
-                program = cached_compile("fit", (repr(key), *_FINGERPRINTS), fn, *args)
-                seconds = time.perf_counter() - t0
-                self._programs[full] = program
+            compiling = self._locks.setdefault(full, threading.Lock())
+        if program is None:
+            # one thread compiles a program; others wanting it wait, then reuse it, while
+            # threads wanting other programs compile those at the same time
+            with compiling:
+                program = self._programs.get(full)
+                if program is None:
+                    t0 = time.perf_counter()
+                    program = cached_compile("fit", (repr(key), *_FINGERPRINTS), fn, *args)
+                    seconds = time.perf_counter() - t0
+                    with self._lock:
+                        self._programs[full] = program
         return program(*args), seconds
 
     def __len__(self) -> int:

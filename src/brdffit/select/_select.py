@@ -32,7 +32,9 @@ the safer guide.
 from __future__ import annotations
 
 import math
+import os
 import time
+from concurrent.futures import ThreadPoolExecutor
 
 import numpy as np
 
@@ -212,11 +214,9 @@ def select(
         )
     say = progress or (lambda msg: None)
 
-    rows = []
-    for c in cands:
+    def fit_candidate(c):
         say(f"fitting {c.label}")
         t0 = time.perf_counter()
-        fit_kw = dict(c.fit_options)
         cv = cross_validate(
             table,
             c.name,
@@ -226,8 +226,16 @@ def select(
             max_theta=max_theta,
             dtype=dtype,
             model_options=c.model_options or None,
-            **fit_kw,
+            **dict(c.fit_options),
         )
+        return cv, time.perf_counter() - t0
+
+    # the candidates' fits side by side, one per core (their compilations are most of the
+    # time); the eval costs after them, one at a time, so that no timing shares the cores
+    with ThreadPoolExecutor(max_workers=min(len(cands), os.cpu_count() or 1)) as pool:
+        fitted = list(pool.map(fit_candidate, cands))
+    rows = []
+    for c, (cv, seconds) in zip(cands, fitted, strict=True):
         res = cv.fit
         n = int(res.n_samples) * len(res.channels)
         rss = float(np.sum(np.asarray(res.rmse_metric, np.float64) ** 2) * res.n_samples)
@@ -245,7 +253,7 @@ def select(
                 **information(rss, n, k),
                 ns_per_sample=ns_per_sample(res.model),
                 terms=model_terms(res.model),
-                seconds=time.perf_counter() - t0,
+                seconds=seconds,
             )
         )
 

@@ -43,7 +43,8 @@ class CandidateResult:
         delta_e_mean, delta_e_p95: scene ΔE00 over the lit pixels against the reference.
         fidelity: the :class:`brdffit.Fidelity` (images and ΔE00 map).
         qualifies: converged and ``delta_e_p95 <= threshold``.
-        seconds: wall time of the candidate's fits (compilation included).
+        seconds: wall time of the candidate's fits (compilation included), which run
+            side by side with another candidate's on a machine with two or more cores.
     """
 
     candidate: Candidate
