@@ -264,9 +264,14 @@ def select(
     else:
         ref_model, ref_desc = rows[richest].fit.model, f"fit of {rows[richest].candidate.label}"
     target_y = _reference_exposure(ref_model, spec, render_dtype)
-    for row in rows:
+
+    def render(row):
         say(f"rendering {row.candidate.label}")
-        fid = _scene_error(ref_model, row.fit.model, spec, target_y, render_dtype)
+        return _scene_error(ref_model, row.fit.model, spec, target_y, render_dtype)
+
+    with ThreadPoolExecutor(max_workers=min(len(rows), os.cpu_count() or 1)) as pool:
+        fids = list(pool.map(render, rows))
+    for row, fid in zip(rows, fids, strict=True):
         row.fidelity = fid
         row.delta_e_mean = fid.delta_e_mean
         row.delta_e_p95 = fid.delta_e_p95
