@@ -450,7 +450,7 @@ def _write(opts, runs, breakdown, interp, loads, order, before_ref, after_ref, d
             cpu_a = _fmt(min(r["cpu"] for r in ok_a)) if ok_a else "failed"
             every = ", ".join(
                 f"{r['wall']:.2f}"
-                + ("" if r["rc"] == 0 else " (exit {r['rc']})")
+                + ("" if r["rc"] == 0 else f" (exit {r['rc']})")
                 + f" ({r['load']:.1f})"
                 for r in a
             )

@@ -120,6 +120,9 @@ def test_both_rmses_labelled_and_solve_and_compile_apart(tables, tmp_path, capsy
 def test_the_fit_is_the_library_fit(tables, tmp_path):
     out = tmp_path / "fit.json"
     assert _fit(tables[1], "--multistart", "1", "--fresnel", "schlick", "-o", out) == 0
+    # a run that abandoned nothing has ended its worker threads: one still ending when the
+    # interpreter finalized aborted the process (status 134) after a good run
+    assert not [t.name for t in threading.enumerate() if t.name.startswith("brdffit-fit-")]
     lib = brdffit.fit(
         brdffit.load(tables[1]), "cook-torrance", multistart=1,
         model_options={"fresnel": "schlick"},

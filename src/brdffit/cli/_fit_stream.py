@@ -201,9 +201,18 @@ class _Workers:
             except BaseException as err:  # noqa: BLE001 - handed to the main thread
                 fut.set_exception(err)
 
-    def close(self) -> None:
+    def close(self, wait: bool) -> None:
+        """Stop the threads; with ``wait``, return once they have ended.
+
+        A thread still ending when the interpreter finalizes (freeing its last table's
+        arrays in XLA's C++ code) aborted the process with status 134 after a good run,
+        so a run that abandoned nothing waits for them.
+        """
         for _ in self.threads:
             self.queue.put(None)
+        if wait:
+            for t in self.threads:
+                t.join()
 
 
 def _end_now_if_busy(threads, code: int) -> None:
@@ -295,7 +304,7 @@ class Run:
             if inflight:
                 atexit.register(_end_now_if_busy, workers.threads, EXIT_INTERRUPTED)
         finally:
-            workers.close()
+            workers.close(wait=not inflight)
             if in_main:
                 signal.signal(signal.SIGINT, old_handler)
             self.bar.close()
