@@ -189,7 +189,8 @@ def select(
         metric, max_theta: as for :func:`brdffit.fit`, the same for every candidate.
         seed: the seed of the draw and of the folds.
         render_dtype: the renders' float type.
-        progress: ``callable(str)`` told of each step (the CLI prints them), or None.
+        progress: ``callable(str)`` told of each step (the CLI prints them), or None; it is
+            called from the threads that fit and render the candidates side by side.
 
     Returns:
         :class:`Selection`.
