@@ -412,21 +412,20 @@ def test_cli_writes_table_json_and_plots(tmp_path, capsys):
 
 
 def test_cayman_runs_through_select():
-    """The Cornell cayman.brdf measurement through the default ladder: it converges, a
-    candidate is chosen, the JSON holds every field, every figure is finite. 336 samples:
-    the shape of this file's other tables in the fit domain, so the compiled fits are
-    reused."""
+    """The Cornell cayman.brdf measurement: it converges, a candidate is chosen, the JSON
+    holds every field, every figure is finite. 336 samples: the shape of this file's
+    other tables in the fit domain, so the compiled fits are reused. Two candidates: the
+    default ladder takes 76 s here (benchmarks/results/tradeoff.md, section 6), over the
+    suite's budget."""
     samples = bf.load(Path(__file__).resolve().parent / "data" / "cayman.brdf")
-    sel = bf.select(samples, None, folds=FOLDS, size=SIZE, n_samples=336)
-    labels = [c.label for c in parse_candidates(None)]
+    sel = bf.select(samples, LADDER, folds=FOLDS, size=SIZE, n_samples=336)
     assert sel.n_samples == 336
-    assert sel.chosen is not None and sel.candidates[sel.chosen_index].converged
+    assert sel.chosen is not None and all(c.converged for c in sel.candidates)
     d = json.loads(json.dumps(sel.to_dict()))
-    assert [row["model"] for row in d["candidates"]] == [c.name for c in parse_candidates(None)]
-    assert [c.candidate.label for c in sel.candidates] == labels
+    assert d["chosen"] in LADDER
     for row in d["candidates"]:
         for key in ("aic", "bic", "ns_per_sample", "delta_e_mean", "delta_e_p95"):
-            assert isinstance(row[key], float) and math.isfinite(row[key]), (row["model"], key)
+            assert isinstance(row[key], float) and math.isfinite(row[key])
         for key in ("rmse_train", "rmse_heldout"):
             assert len(row[key]) == 3 and all(math.isfinite(x) and x > 0 for x in row[key])
         assert set(row["params"]) == set(row["stderr"])
