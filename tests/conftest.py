@@ -1,6 +1,10 @@
 """Tests run in float64 unless a test is about float32 (it then passes float32 inputs)."""
 
 import os
+import shutil
+import tempfile
+
+import pytest
 
 os.environ.setdefault("BRDFFIT_CACHE_DIR", "off")
 # One XLA thread, as the CLI uses for fits: on 2 shared cores the thread pool's per-op
@@ -40,3 +44,31 @@ jax.config.update("jax_enable_x64", True)
 jax.config.update("jax_numpy_dtype_promotion", "strict")
 # computations inline, as the CLI runs them (brdffit.cli.configure_jax)
 jax.config.update("jax_cpu_enable_async_dispatch", False)
+
+#: The session's compilation cache folder, on the controller's config (see pytest_configure).
+_CACHE_KEY = pytest.StashKey[str]()
+
+
+def pytest_configure(config):
+    """One JAX persistent compilation cache for the test session, in a temporary folder.
+
+    Tests compile the same programs in several processes (the xdist workers, notebook
+    kernels, CLI subprocesses); each program taking over a second to compile is compiled
+    once. The controller makes the folder before it starts the workers, which inherit it
+    through ``JAX_COMPILATION_CACHE_DIR``, and removes it at the end. brdffit's own disk
+    cache stays off (``BRDFFIT_CACHE_DIR=off``), so the tests of that cache see only their
+    own folders.
+    """
+    path = os.environ.get("JAX_COMPILATION_CACHE_DIR")
+    if not hasattr(config, "workerinput") and not path:
+        path = tempfile.mkdtemp(prefix="brdffit-tests-jax-cache-")
+        os.environ["JAX_COMPILATION_CACHE_DIR"] = path
+        config.stash[_CACHE_KEY] = path
+    if path:
+        jax.config.update("jax_compilation_cache_dir", path)
+
+
+def pytest_unconfigure(config):
+    path = config.stash.get(_CACHE_KEY, None)
+    if path:
+        shutil.rmtree(path, ignore_errors=True)
