@@ -39,6 +39,7 @@ from concurrent.futures import ThreadPoolExecutor
 import numpy as np
 
 from .._merl_table import MerlTable, above_horizon, cell_centre_dirs, cell_solid_angle
+from .._quality import quality_subsample
 from .._samples import SampleMeta, Samples
 from ..fit import DEFAULT_METRIC, cross_validate
 from ..render import Scene, SceneSpec, default_scene, fidelity
@@ -74,17 +75,6 @@ def table_samples(table: MerlTable, n: int | None, seed: int = 0) -> Samples:
         channels=("r", "g", "b"),
         meta=SampleMeta(source="MerlTable", format="merl"),
     )
-
-
-def _subsample(samples: Samples, n: int | None, seed: int, max_theta: float) -> Samples:
-    """At most ``n`` samples drawn at random among those in the fit domain."""
-    cos_max = max(math.cos(math.radians(max_theta + 1e-9)), 0.0)
-    lowest = np.minimum(np.asarray(samples.wi)[:, 2], np.asarray(samples.wo)[:, 2])
-    inside = np.flatnonzero((lowest >= cos_max) & (lowest > 0))
-    if n is None or inside.size <= n:
-        return samples
-    pick = np.sort(np.random.default_rng(seed).choice(inside, size=int(n), replace=False))
-    return samples.select(pick)
 
 
 def scene_spec(scene, size: int | None = None) -> SceneSpec:
@@ -207,7 +197,7 @@ def select(
         reference = samples if reference is None else reference
         table = table_samples(samples, n_samples, seed)
     elif isinstance(samples, Samples):
-        table = _subsample(samples, n_samples, seed, max_theta)
+        table = quality_subsample(samples, n_samples, max_theta, seed)
     else:
         raise ValueError(
             "`select(samples)` must be brdffit.Samples or a MerlTable, "
