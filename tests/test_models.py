@@ -488,3 +488,28 @@ def test_call_annotations_hold_and_reject_wrong_shapes():
         call(model, np.zeros((4, 2)), np.zeros((4, 2)))
     with pytest.raises(jaxtyping.TypeCheckError):
         call(model, np.zeros((4, 3)), np.zeros((5, 3)))  # batches that do not broadcast
+
+
+def test_an_eager_call_is_one_program_per_shape(caplog):
+    """Outside a transformation, ``model(wi, wo)`` runs as one compiled program per model
+    structure and input shape: a new shape compiles one program (op by op, it compiled
+    every primitive again), the same shape with other values compiles nothing, and the
+    values are those of the call under ``jax.jit``."""
+    a = bf.CookTorrance([0.1, 0.2, 0.3], [0.4, 0.5, 0.6], 0.21, 1.45)
+    b = bf.CookTorrance([0.3, 0.2, 0.1], [0.6, 0.5, 0.4], 0.33, 1.7)
+    rng = np.random.default_rng(0)
+    wi, wo = (np.abs(rng.normal(size=(37, 3))) + 0.1 for _ in range(2))
+    wi, wo = wi / np.linalg.norm(wi, axis=1, keepdims=True), wo / np.linalg.norm(wo, axis=1,
+                                                                              keepdims=True)
+
+    def compiles(fn):
+        with jax.log_compiles(True), caplog.at_level("WARNING", logger="jax"):
+            caplog.clear()
+            out = fn()
+            return out, sum("Compiling" in r.getMessage() for r in caplog.records)
+
+    _, n_new = compiles(lambda: a(wi, wo))
+    got, n_same = compiles(lambda: b(wo, wi))
+    assert n_new <= 1 and n_same == 0  # 0 if another test compiled this shape already
+    ref = jax.jit(lambda m, x, y: m(x, y))(b, jnp.asarray(wo), jnp.asarray(wi))
+    assert_allclose(got, ref, rtol=1e-14)

@@ -18,7 +18,7 @@ import pytest
 
 import brdffit as bf
 from brdffit.cli import main
-from brdffit.select import dropped_terms, model_terms, parse_candidates
+from brdffit.select import DEFAULT_CANDIDATES, dropped_terms, model_terms, parse_candidates
 from brdffit.select._selection import COST_TIE
 
 GEOMETRY = dict(theta_i=(10.0, 30.0, 50.0, 70.0), n_theta_o=8, n_phi_o=12)
@@ -412,23 +412,25 @@ def test_cli_writes_table_json_and_plots(tmp_path, capsys):
 
 
 def test_cayman_runs_through_select():
-    """The Cornell cayman.brdf measurement: it converges, a candidate is chosen, the JSON
+    """The Cornell cayman.brdf measurement through the default ladder: a converged
+    candidate is chosen, one that did not converge is reported so and not chosen, the JSON
     holds every field, every figure is finite. 336 samples: the shape of this file's
-    other tables in the fit domain, so the compiled fits are reused. Two candidates: the
-    default ladder takes 76 s here (benchmarks/results/tradeoff.md, section 6), over the
-    suite's budget."""
+    other tables in the fit domain, so the compiled fits are reused."""
     samples = bf.load(Path(__file__).resolve().parent / "data" / "cayman.brdf")
-    sel = bf.select(samples, LADDER, folds=FOLDS, size=SIZE, n_samples=336)
+    sel = bf.select(samples, folds=FOLDS, size=SIZE, n_samples=336)
     assert sel.n_samples == 336
-    assert sel.chosen is not None and all(c.converged for c in sel.candidates)
+    assert sel.chosen is not None and sel.chosen.converged
     d = json.loads(json.dumps(sel.to_dict()))
-    assert d["chosen"] in LADDER
+    names = [c["model"] for c in d["candidates"]]
+    assert len(names) == len(DEFAULT_CANDIDATES) and d["chosen"] in names
     for row in d["candidates"]:
         for key in ("aic", "bic", "ns_per_sample", "delta_e_mean", "delta_e_p95"):
             assert isinstance(row[key], float) and math.isfinite(row[key])
         for key in ("rmse_train", "rmse_heldout"):
             assert len(row[key]) == 3 and all(math.isfinite(x) and x > 0 for x in row[key])
         assert set(row["params"]) == set(row["stderr"])
+    for c in sel.candidates:
+        assert c.converged or not c.qualifies
 
 
 def test_an_obj_object_is_compared_on_the_phong_shaded_mesh(tmp_path):

@@ -145,12 +145,14 @@ class AbstractBRDF(eqx.Module):
     def __call__(
         self, wi: Float[ArrayLike, "*#batch 3"], wo: Float[ArrayLike, "*#batch 3"]
     ) -> Float[Array, "*#batch C"]:
-        """``f(wi, wo)`` in sr^-1, shape ``(..., C)``, without the cosine factor."""
-        wi, wo = directions(wi, wo)
-        model = _cast(self, wi.dtype)
-        g = Geometry.of(wi, wo)
-        f = model.evaluate(g)
-        return jnp.where(g.above[..., None], f, 0.0)
+        """``f(wi, wo)`` in sr^-1, shape ``(..., C)``, without the cosine factor.
+
+        Called outside a JAX transformation, the evaluation runs as one compiled program
+        per model structure and input shape (:func:`_compiled_call`), not op by op.
+        """
+        if _traced((self, wi, wo)):
+            return _call(self, wi, wo)
+        return _compiled_call(self, *directions(wi, wo))  # arrays: no value is static
 
     def __add__(self, other):
         """``a + b``: the sum of two models, a :class:`brdffit.Sum` of lobes."""
@@ -233,6 +235,22 @@ class AbstractBRDF(eqx.Module):
         """The model of a :meth:`to_dict` dict (its ``"model"`` key is not checked here)."""
         params = {k: np.asarray(v, np.float64) for k, v in d.get("params", {}).items()}
         return cls(**params, **d.get("options", {}))
+
+
+def _call(model: AbstractBRDF, wi, wo) -> Array:
+    wi, wo = directions(wi, wo)
+    g = Geometry.of(wi, wo)
+    f = _cast(model, wi.dtype).evaluate(g)
+    return jnp.where(g.above[..., None], f, 0.0)
+
+
+def _traced(tree) -> bool:
+    return any(isinstance(x, jax.core.Tracer) for x in jax.tree_util.tree_leaves(tree))
+
+
+#: ``model(wi, wo)`` called eagerly: op by op, each primitive compiled for each new shape,
+#: it cost tens of small compilations per model and shape (select's cross-validation).
+_compiled_call = eqx.filter_jit(_call)
 
 
 def with_values(model: AbstractBRDF, values: dict) -> AbstractBRDF:

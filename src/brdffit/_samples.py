@@ -142,11 +142,16 @@ class Samples(eqx.Module):
     def select(self, index) -> Samples:
         """A subset by boolean mask or integer index array (host-side, not jittable)."""
         index = np.asarray(index)
+
+        def pick(a):  # on the host: a JAX gather compiles for every index shape
+            out = np.asarray(a)[index]
+            return jnp.asarray(out) if isinstance(a, Array) else out
+
         return Samples(
-            self.wi[index],
-            self.wo[index],
-            self.values[index],
-            None if self.weight is None else self.weight[index],
+            pick(self.wi),
+            pick(self.wo),
+            pick(self.values),
+            None if self.weight is None else pick(self.weight),
             channels=self.channels,
             meta=self.meta,
         )

@@ -28,6 +28,7 @@ from __future__ import annotations
 import math
 from dataclasses import dataclass, field
 
+import jax
 import numpy as np
 
 from .._samples import Samples
@@ -129,8 +130,12 @@ def squared_residuals(model, samples: Samples, metric: str) -> np.ndarray:
     f = np.asarray(model(wi, wo), np.float64)
     ref = np.asarray(samples.values, np.float64)
     w = None if samples.weight is None else np.asarray(samples.weight, np.float64)
-    r = np.asarray(residual(metric, f, ref, wi[:, 2], w), np.float64)
+    r = np.asarray(_residual(metric, f, ref, wi[:, 2], w), np.float64)
     return r * r
+
+
+#: one compiled program per metric and shape (eagerly, each op compiled for each shape)
+_residual = jax.jit(residual, static_argnums=0)
 
 
 def _rms(sq: np.ndarray, mask: np.ndarray) -> np.ndarray:
