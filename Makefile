@@ -37,6 +37,7 @@ bench: $(STAMP)
 	$(BIN)/python benchmarks/io_speed.py
 	$(BIN)/python benchmarks/fit_speed.py
 	$(BIN)/python benchmarks/render_tradeoff.py
+	$(BIN)/python benchmarks/tradeoff.py
 
 # docs/images/*.png from real fits (benchmarks/figures.py)
 figures: $(STAMP)

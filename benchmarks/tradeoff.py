@@ -7,8 +7,8 @@ Sections (each time against error, Pareto fronts in the PNGs):
    5,000 uniform direction pairs with 2 % relative noise, seeds 0-3, fitted in float64 and
    float32: solve time (compilation apart), the largest relative error of alpha and eta,
    convergence; and the float32/float64 evaluation cost (ns per sample).
-2. **samples per fit**: the same material at 100 to 100,000 samples (float64, seed 0):
-   solve time, parameter error and 3-fold held-out RMSE.
+2. **samples per fit**: the same material at 100 to 1,000,000 samples (float64, seed 0):
+   solve time of a fit on its own, parameter error and 3-fold held-out RMSE.
 3. **term variants**: a Microfacet (GGX, height-correlated Smith, dielectric F) measured
    on 5,000 pairs, fitted with each variant that swaps one term (Schlick F; Beckmann or
    Phong D; V-cavity or separable Smith G): measured eval cost against scene ΔE00 (the
@@ -21,9 +21,13 @@ Sections (each time against error, Pareto fronts in the PNGs):
 6. **where select's time goes**: the default ladder on cayman.brdf at the test suite's
    settings, compile, solve and render time per candidate.
 
-Shading mode x tessellation x resolution is measured by benchmarks/render_tradeoff.py
-(results/render_tradeoff.md), and MERL sample counts up to a full table by
-benchmarks/fit_samples.py (results/fit_samples.md); this report links them.
+7. **shading mode x tessellation x resolution**: flat, Gouraud and Phong on UV spheres of
+   8-64 rings at 128-512 px, render time against ΔE00 of the image against ``exact``.
+
+MERL sample counts up to a full table are measured by benchmarks/fit_samples.py
+(results/fit_samples.md), and the renderer's timing in more detail by
+benchmarks/render_tradeoff.py; this report links them. The reading at the end of
+tradeoff.md is written by hand and kept by every run.
 
 Writes benchmarks/results/tradeoff.md and tradeoff_*.png. Run:
 ``python benchmarks/tradeoff.py`` (add ``--skip-ladder`` for sections 1-3 only).
@@ -110,17 +114,58 @@ def dtype_section() -> dict:
 
 def samples_section() -> list:
     out = []
-    for n in (100, 1_000, 10_000, 100_000):
+    for n in (100, 1_000, 10_000, 100_000, 1_000_000):
         s = _table(n, 0)
-        t = time.perf_counter()
+        res = bf.fit(s, "ggx")  # alone on the cores: its solve time has no waiting in it
         cv = cross_validate(s, "ggx", folds=3)
-        wall = time.perf_counter() - t
         out.append({
-            "n": n, "seconds": cv.fit.seconds, "compile": cv.fit.compile_seconds, "wall": wall,
-            "error": _param_error(cv.fit), "heldout": float(np.mean(cv.pooled_heldout)),
-            "train": float(np.mean(cv.fit.rmse_metric)), "converged": bool(cv.fit.converged),
+            "n": n, "seconds": res.seconds, "compile": res.compile_seconds,
+            "error": _param_error(res), "heldout": float(np.mean(cv.pooled_heldout)),
+            "train": float(np.mean(res.rmse_metric)), "converged": bool(res.converged),
         })  # fmt: skip
+        print(f"samples {n}: {res.seconds:.2f} s", file=sys.stderr, flush=True)
     return out
+
+
+SHADING_MODEL = bf.CookTorrance(kd=[0.1] * 3, ks=[0.9] * 3, m=0.1, eta=1.5)
+
+
+def shading_section() -> list:
+    """Flat, Gouraud and Phong shading of a UV sphere of K rings against the exact
+    ray-cast sphere, at three image sizes: median render time after compilation, and the
+    ΔE00 of each image against the exact one over the pixels the exact image lights
+    (exposure: its 99th-percentile luminance to 0.8, as brdffit.fidelity sets it)."""
+    from brdffit.render._fidelity import _luminance
+
+    scene = bf.default_scene()
+    rows = []
+
+    def timed(fn, reps):
+        jax.block_until_ready(fn())  # compiles
+        times, img = [], None
+        for _ in range(reps):
+            t = time.perf_counter()
+            img = jax.block_until_ready(fn())
+            times.append(time.perf_counter() - t)
+        return 1e3 * float(np.median(times)), np.asarray(img, np.float64)
+
+    for size in (128, 256, 512):
+        reps = 7 if size == 512 else 10
+        ms_exact, ref = timed(lambda size=size: bf.render(
+            SHADING_MODEL, "exact", size=size, scene=scene, dtype=np.float32), 20)
+        lit = ref.sum(-1) > 0
+        k = 0.8 / np.percentile(_luminance(ref[lit]), 99)
+        for rings in (8, 16, 32, 64):
+            for mode in ("flat", "gouraud", "phong"):
+                ms, img = timed(lambda size=size, rings=rings, mode=mode: bf.render(
+                    SHADING_MODEL, mode, size=size, scene=scene, tessellation=rings,
+                    dtype=np.float32), reps)  # fmt: skip
+                de = bf.delta_e00(img[lit] * k, ref[lit] * k)
+                rows.append({"size": size, "rings": rings, "mode": mode, "ms": ms,
+                             "ms_exact": ms_exact, "mean": float(np.mean(de)),
+                             "p95": float(np.percentile(de, 95))})  # fmt: skip
+        print(f"shading {size} done", file=sys.stderr, flush=True)
+    return rows
 
 
 VARIANTS = [
@@ -283,6 +328,8 @@ def _plot(name, xs, ys, labels, xlabel, ylabel, logy=True):
 
 
 RAW = os.path.join(OUT, "tradeoff_raw.json")
+#: The heading of the hand-written reading at the end of tradeoff.md, which a run keeps.
+READING = "## Reading (written after the run above)"
 
 
 def _section(raw: dict, key: str, fn, *args):
@@ -306,13 +353,15 @@ def main(argv=None) -> int:
     if args.resume and os.path.exists(RAW):
         with open(RAW) as fh:
             raw = json.load(fh)
+    load = ", ".join(f"{x:.1f}" for x in os.getloadavg())
     lines = ["# The speed/accuracy trade", ""]
     lines += [
         f"Command: `python benchmarks/tradeoff.py{' --skip-ladder' if args.skip_ladder else ''}`."
         f" Machine: {platform.machine()}, {os.cpu_count()} cores, shared with other jobs "
-        "(load average 5-11 during the run): eval costs are the fastest of 7 repeats, fit "
-        f"times single runs. One XLA thread, JAX {jax.__version__}, CPU. Raw figures: "
-        "tradeoff_raw.json.",
+        f"(load average at the start of this run {load}): eval costs are the fastest of 7 "
+        f"repeats, fit times single runs. One XLA thread, JAX {jax.__version__}, CPU. Raw "
+        "figures: tradeoff_raw.json; with `--resume`, a section kept from an earlier run "
+        "keeps that run's figures (its wall time is listed at the end).",
         "",
     ]
 
@@ -432,10 +481,41 @@ def main(argv=None) -> int:
     lines += [f"| **all** | {tot['wall']:.1f} | {tot['compile']:.1f} | "
               f"{tot['wall'] - tot['compile']:.1f} | {tot['render']:.1f} |", "",
               f"Total {st['total']:.0f} s; chosen: {st['chosen']}.", ""]  # fmt: skip
+    sh = _section(raw, "shading", shading_section)
+    lines += ["## 7. Shading mode × tessellation × resolution", "",
+              "`brdffit.render` of `CookTorrance(kd=0.1, ks=0.9, m=0.1, eta=1.5)` on a UV "
+              "sphere of K rings (4K(K-1) faces) in the default scene, float32, against the "
+              "`exact` ray-cast sphere at the same size: median wall time after compilation "
+              "(10 renders, 7 at 512 px; `exact` 20), and ΔE00 over the pixels `exact` "
+              "lights (silhouette pixels the polygon outline misses count too), exposure "
+              "from the exact image's 99th-percentile luminance.", "",
+              "| size | mode | K | ms | × exact | ΔE00 mean | ΔE00 p95 |",
+              "|---|---|---|---|---|---|---|"]  # fmt: skip
+    for r in sh:
+        ratio = r["ms"] / r["ms_exact"]
+        lines.append(f"| {r['size']} | {r['mode']} | {r['rings']} | {r['ms']:.1f} | "
+                     f"{ratio:.1f} | {r['mean']:.3g} | {r['p95']:.3g} |")  # fmt: skip
+    exact_ms = {r["size"]: r["ms_exact"] for r in sh}
+    lines += ["", "`exact`: " + ", ".join(f"{v:.1f} ms at {k} px" for k, v in
+                                          exact_ms.items()) + ".", ""]  # fmt: skip
+    for size in exact_ms:
+        rows = [r for r in sh if r["size"] == size]
+        _plot(f"tradeoff_shading_{size}.png", [r["ms"] for r in rows], [r["p95"] for r in rows],
+              [f"{r['mode'][0]}{r['rings']}" for r in rows], "ms per render",
+              "ΔE00 p95 against exact")  # fmt: skip
+        lines += [f"![shading {size}](tradeoff_shading_{size}.png)", ""]
+    lines += ["Labels: f, g, p for flat, Gouraud, Phong, then K.", ""]
+
     secs = raw.get("seconds", {})
     lines += ["Wall time per section: " + ", ".join(f"{k} {v:.0f} s" for k, v in secs.items()),
               ""]  # fmt: skip
-    with open(os.path.join(OUT, "tradeoff.md"), "w") as fh:
+    path = os.path.join(OUT, "tradeoff.md")
+    if os.path.exists(path):  # the reading below the figures is written by hand: kept
+        with open(path) as fh:
+            old = fh.read()
+        if READING in old:
+            lines += [old[old.index(READING):].rstrip("\n"), ""]
+    with open(path, "w") as fh:
         fh.write("\n".join(lines))
     print("\n".join(lines))
     return 0
