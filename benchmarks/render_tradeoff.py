@@ -50,21 +50,27 @@ def rel_rms(img: np.ndarray, ref: np.ndarray) -> float:
     return float(np.sqrt(np.mean((img[lit] - ref[lit]) ** 2) / np.mean(ref[lit] ** 2)))
 
 
-def main() -> int:
+def measure(error=rel_rms, progress: str = "render_tradeoff") -> tuple[list, dict]:
+    """Every (mode, size, K) render timed beside ``exact``: ``(rows, exact_seconds)``, a
+    row ``(mode, size, K, faces, seconds, seconds / exact's, error(img, exact_img))``."""
     rows = []
     jobs = [(s, k, m) for s in SIZES for k in TESSELLATIONS for m in MODES]
     exact_time, exact_img = {}, {}
     meshes = {k: bf.uv_sphere(k) for k in TESSELLATIONS}
     for s in SIZES:
         exact_time[s], exact_img[s] = timed(lambda s=s: bf.exact(MODEL, size=s), 20)
-    for s, k, mode in tqdm(jobs, desc="render_tradeoff", file=sys.stderr):
+    for s, k, mode in tqdm(jobs, desc=progress, file=sys.stderr):
         shader = SHADERS[mode]
         repeats = 10 if s < 512 else 7
         t, img = timed(lambda: shader(MODEL, meshes[k], size=s), repeats)
         rows.append(
-            (mode, s, k, meshes[k].n_faces, t, t / exact_time[s], rel_rms(img, exact_img[s]))
+            (mode, s, k, meshes[k].n_faces, t, t / exact_time[s], error(img, exact_img[s]))
         )
+    return rows, exact_time
 
+
+def main() -> int:
+    rows, exact_time = measure()
     lines = [
         "# render_tradeoff: shading modes, time after compilation vs error against exact",
         "",

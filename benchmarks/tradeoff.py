@@ -127,45 +127,25 @@ def samples_section() -> list:
     return out
 
 
-SHADING_MODEL = bf.CookTorrance(kd=[0.1] * 3, ks=[0.9] * 3, m=0.1, eta=1.5)
-
-
 def shading_section() -> list:
-    """Flat, Gouraud and Phong shading of a UV sphere of K rings against the exact
-    ray-cast sphere, at three image sizes: median render time after compilation, and the
-    ΔE00 of each image against the exact one over the pixels the exact image lights
-    (exposure: its 99th-percentile luminance to 0.8, as brdffit.fidelity sets it)."""
-    from brdffit.render._fidelity import _luminance
+    """render_tradeoff.py's renders (flat, Gouraud and Phong on UV spheres of K rings
+    against the exact ray-cast sphere, three image sizes, timed side by side), with the
+    error as ΔE00 over the pixels the exact image lights, at fidelity's exposure of the
+    exact image."""
+    import render_tradeoff as rt
 
-    scene = bf.default_scene()
-    rows = []
+    from brdffit.render._fidelity import auto_exposure
 
-    def timed(fn, reps):
-        jax.block_until_ready(fn())  # compiles
-        times, img = [], None
-        for _ in range(reps):
-            t = time.perf_counter()
-            img = jax.block_until_ready(fn())
-            times.append(time.perf_counter() - t)
-        return 1e3 * float(np.median(times)), np.asarray(img, np.float64)
-
-    for size in (128, 256, 512):
-        reps = 7 if size == 512 else 10
-        ms_exact, ref = timed(lambda size=size: bf.render(
-            SHADING_MODEL, "exact", size=size, scene=scene, dtype=np.float32), 20)
+    def delta_e(img, ref):  # the model is grey, one channel: the same in R, G and B
+        img, ref = (np.repeat(np.asarray(x, np.float64), 3 // x.shape[-1], -1) for x in (img, ref))
         lit = ref.sum(-1) > 0
-        k = 0.8 / np.percentile(_luminance(ref[lit]), 99)
-        for rings in (8, 16, 32, 64):
-            for mode in ("flat", "gouraud", "phong"):
-                ms, img = timed(lambda size=size, rings=rings, mode=mode: bf.render(
-                    SHADING_MODEL, mode, size=size, scene=scene, tessellation=rings,
-                    dtype=np.float32), reps)  # fmt: skip
-                de = bf.delta_e00(img[lit] * k, ref[lit] * k)
-                rows.append({"size": size, "rings": rings, "mode": mode, "ms": ms,
-                             "ms_exact": ms_exact, "mean": float(np.mean(de)),
-                             "p95": float(np.percentile(de, 95))})  # fmt: skip
-        print(f"shading {size} done", file=sys.stderr, flush=True)
-    return rows
+        k = auto_exposure(ref[lit])
+        de = bf.delta_e00(img[lit] * k, ref[lit] * k)
+        return {"mean": float(np.mean(de)), "p95": float(np.percentile(de, 95))}
+
+    rows, exact_time = rt.measure(delta_e, "tradeoff shading")
+    return [{"size": s, "rings": k, "mode": mode, "ms": 1e3 * t, "ms_exact": 1e3 * exact_time[s],
+             **err} for mode, s, k, _, t, _, err in rows]  # fmt: skip
 
 
 VARIANTS = [
@@ -412,8 +392,8 @@ def main(argv=None) -> int:
         )
     lines += ["", f"Choice at ΔE00 p95 <= 1: {terms['message']}.", "",
               "![terms](tradeoff_terms.png)", "",
-              "Shading mode × tessellation × resolution against `exact`: "
-              "results/render_tradeoff.md.", ""]  # fmt: skip
+              "Shading mode × tessellation × resolution against `exact`: section 7 "
+              "(relative RMS errors in results/render_tradeoff.md).", ""]  # fmt: skip
 
     if not args.skip_ladder:
         for k, name in enumerate(("cayman.brdf", "a data_synth MERL table (GGX gold)")):
@@ -483,7 +463,8 @@ def main(argv=None) -> int:
               f"Total {st['total']:.0f} s; chosen: {st['chosen']}.", ""]  # fmt: skip
     sh = _section(raw, "shading", shading_section)
     lines += ["## 7. Shading mode × tessellation × resolution", "",
-              "`brdffit.render` of `CookTorrance(kd=0.1, ks=0.9, m=0.1, eta=1.5)` on a UV "
+              "benchmarks/render_tradeoff.py's renders: `CookTorrance(kd=0.1, ks=0.9, m=0.1, "
+              "eta=1.5)` (grey) on a UV "
               "sphere of K rings (4K(K-1) faces) in the default scene, float32, against the "
               "`exact` ray-cast sphere at the same size: median wall time after compilation "
               "(10 renders, 7 at 512 px; `exact` 20), and ΔE00 over the pixels `exact` "

@@ -147,6 +147,14 @@ def delta_e00(rgb_a, rgb_b) -> np.ndarray:
         return np.asarray(colour.delta_E(lab_a, lab_b, method="CIE 2000"), np.float64)
 
 
+def auto_exposure(rgb, percentile: float = 99.0, target_y: float = 0.8) -> float:
+    """The factor that takes the ``percentile``-th luminance ``Y`` of the linear sRGB
+    pixels ``rgb`` (``(..., 3)``) to ``target_y``: :func:`fidelity`'s exposure. 0 when
+    that luminance is not positive (a black image has no exposure)."""
+    p = float(np.percentile(_luminance(np.asarray(rgb, np.float64)), percentile))
+    return target_y / p if p > 0 else 0.0
+
+
 def _luminance(rgb: np.ndarray) -> np.ndarray:
     """CIE Y of linear sRGB, by colour-science."""
     import colour
@@ -290,13 +298,12 @@ def fidelity(
             raise ValueError(f"`fidelity({name})` renders non-finite values in lit pixels.")
 
     # one exposure for both, from the measured image's luminance over the lit pixels
-    p = float(np.percentile(_luminance(images["measured"][lit]), percentile))
-    if not p > 0:
+    k = auto_exposure(images["measured"][lit], percentile, target_y)
+    if not k > 0:
         raise ValueError(
             f"`fidelity(measured)` renders black: its {percentile:g}th-percentile luminance "
-            f"over the {n_lit} lit pixels is {p:g}, so no exposure can be set."
+            f"over the {n_lit} lit pixels is not positive, so no exposure can be set."
         )
-    k = target_y / p
     exposed = {name: img * k for name, img in images.items()}
     if clip:
         exposed = {name: np.clip(img, 0.0, 1.0) for name, img in exposed.items()}

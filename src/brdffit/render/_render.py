@@ -2,6 +2,8 @@
 
 from __future__ import annotations
 
+import functools
+
 from jax import Array
 from jaxtyping import Float
 
@@ -24,7 +26,9 @@ def _build_mesh(mesh: Mesh | str | None, tessellation: int | None) -> Mesh:
         mesh = "uv-sphere"
     if isinstance(mesh, str) and mesh in DEFAULT_TESSELLATION:
         k = DEFAULT_TESSELLATION[mesh] if tessellation is None else tessellation
-        return uv_sphere(k) if mesh == "uv-sphere" else icosphere(k)
+        if isinstance(k, int) and not isinstance(k, bool):
+            return _sphere(mesh, k)
+        return _sphere.__wrapped__(mesh, k)  # anything else: the builder's own error
     hint = ""
     if str(mesh).lower().endswith(".obj"):
         # file reading lives in brdffit.io, above the renderer, which never imports it
@@ -32,6 +36,13 @@ def _build_mesh(mesh: Mesh | str | None, tessellation: int | None) -> Mesh:
     raise ValueError(
         f"`render(mesh=...)` must be 'uv-sphere', 'icosphere' or a Mesh, got {mesh!r}{hint}."
     )
+
+
+@functools.lru_cache(maxsize=16)
+def _sphere(kind: str, k: int) -> Mesh:
+    """A named sphere, built once per tessellation (a Mesh is immutable): building the
+    32-ring UV sphere took 10 ms on the host, longer than the `exact` render it serves."""
+    return uv_sphere(k) if kind == "uv-sphere" else icosphere(k)
 
 
 def render(
