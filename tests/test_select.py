@@ -422,7 +422,12 @@ def test_cayman_runs_through_select():
     assert sel.chosen is not None and sel.chosen.converged
     d = json.loads(json.dumps(sel.to_dict()))
     names = [c["model"] for c in d["candidates"]]
-    assert len(names) == len(DEFAULT_CANDIDATES) and d["chosen"] in names
+    labels = [c["label"] for c in d["candidates"]]
+    assert len(names) == len(DEFAULT_CANDIDATES) and len(set(labels)) == len(labels)
+    # which candidate wins depends on the machine's timings; whichever it is, the JSON names
+    # it by its label and its model by the model's name
+    assert d["chosen"] == sel.chosen.label and d["chosen"] in labels
+    assert d["chosen_model"] == names[labels.index(d["chosen"])]
     for row in d["candidates"]:
         for key in ("aic", "bic", "ns_per_sample", "delta_e_mean", "delta_e_p95"):
             assert isinstance(row[key], float) and math.isfinite(row[key])
