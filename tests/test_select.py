@@ -428,6 +428,7 @@ def test_cayman_runs_through_select():
     # it by its label and its model by the model's name
     assert d["chosen"] == sel.chosen.label and d["chosen"] in labels
     assert d["chosen_model"] == names[labels.index(d["chosen"])]
+    assert parse_candidates([d["chosen"]]) == (sel.chosen.candidate,)  # the label reads back
     for row in d["candidates"]:
         for key in ("aic", "bic", "ns_per_sample", "delta_e_mean", "delta_e_p95"):
             assert isinstance(row[key], float) and math.isfinite(row[key])
