@@ -304,16 +304,19 @@ def test_renders_through_the_export_are_identical(cache, monkeypatch, shading):
     np.testing.assert_array_equal(ref, plain)
 
 
-def test_a_second_process_hits(cache):
-    """A real fresh process finds the export the first wrote, and computes the same image."""
+@pytest.mark.parametrize("x64", [True, False])
+def test_a_second_process_hits(cache, x64):
+    """A real fresh process finds the export the first wrote, and computes the same image.
+    Without x64 (the CLI's setting) the parameters are float64 numpy arrays, as a fit's JSON
+    gives them, and JAX traces them as float32: that too is a hit."""
     script = textwrap.dedent(
-        """
+        f"""
         import jax
-        jax.config.update("jax_enable_x64", True)
+        jax.config.update("jax_enable_x64", {x64})
         import numpy as np
         import brdffit as bf
         from brdffit import _aot
-        model = bf.Lambert(kd=[0.2, 0.5, 0.8])
+        model = bf.Lambert(kd=np.asarray([0.2, 0.5, 0.8], np.float64))
         img = np.asarray(bf.render(model, "exact", size=16))
         np.save(__import__("sys").argv[1], img)
         print(dict(_aot.STATS))

@@ -325,8 +325,9 @@ def _load(path: str, text: str, inputs: list, safe: str) -> Callable | None:
         return None
     exported = jax.export.deserialize(bytearray(blob))
     avals = exported.in_avals
+    # JAX traced each input at its canonical dtype (float64 is float32 without x64)
     if len(avals) != len(inputs) or any(
-        tuple(a.shape) != np.shape(x) or a.dtype != x.dtype
+        tuple(a.shape) != np.shape(x) or a.dtype != jax.dtypes.canonicalize_dtype(x.dtype)
         for a, x in zip(avals, inputs, strict=True)
     ):
         _log.info("aot: %s takes other inputs; exporting again", path)
