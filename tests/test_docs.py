@@ -40,9 +40,10 @@ _DIRECTIVE = re.compile(r"^::: *([\w.]+)\s*$", re.M)
 
 def _public(modname: str) -> list[str]:
     mod = importlib.import_module(modname)
+    # dir(), not vars(): it also lists the names a package loads on first use
     return sorted(
         n
-        for n, v in vars(mod).items()
+        for n, v in ((n, getattr(mod, n)) for n in dir(mod))
         if not n.startswith("_")
         and not isinstance(v, types.ModuleType)
         and type(v).__module__ != "__future__"  # `from __future__ import annotations`

@@ -4,9 +4,19 @@ Every public name is re-exported here; the implementation lives in private
 modules. Conventions (local frame, normal ``+z``, ``wi`` toward the light,
 ``wo`` toward the viewer, ``f`` in sr^-1 without the cosine) are stated in
 :mod:`brdffit._frame` and the README.
+
+The fitter's and the selection's names load on first use (:data:`_LAZY`), so that a
+command that only renders does not import optimistix.
 """
 
-from . import merl as merl  # the MERL grid: shape, scale, cell index mappings
+import sys
+import types
+import typing
+
+from . import (
+    _lazy,
+    merl as merl,  # the MERL grid: shape, scale, cell index mappings
+)
 from ._abc import ABC as ABC
 from ._albedo import albedo as albedo
 from ._ashikhmin_shirley import AshikhminShirley as AshikhminShirley
@@ -77,12 +87,6 @@ from ._terms import (
     vcavity_g as vcavity_g,
 )
 from ._version import __version__ as __version__
-from .fit import (
-    FitResult as FitResult,
-    FitWarning as FitWarning,
-    fit as fit,
-    fit_many as fit_many,
-)
 from .io import (
     FormatError as FormatError,
     RglTable as RglTable,
@@ -123,7 +127,42 @@ from .render import (
     render as render,
     uv_sphere as uv_sphere,
 )
-from .select import Selection as Selection, select as select
+
+if typing.TYPE_CHECKING:  # what static tools read; at run time these load through __getattr__
+    from .fit import (
+        FitResult as FitResult,
+        FitWarning as FitWarning,
+        fit as fit,
+        fit_many as fit_many,
+    )
+    from .select import Selection as Selection, select as select
+
+#: Public name -> the subpackage it loads from on first use (tests check this against
+#: the imports above).
+_LAZY = {
+    "FitResult": "fit",
+    "FitWarning": "fit",
+    "fit": "fit",
+    "fit_many": "fit",
+    "Selection": "select",
+    "select": "select",
+}
+
+__getattr__, __dir__ = _lazy.lazy_names(__name__, _LAZY)
+
+
+class _Package(types.ModuleType):
+    """brdffit's module type. Importing the subpackage ``brdffit.fit`` (or
+    ``brdffit.select``) would bind it over the function of the same name; the name is
+    left to the function instead, as the eager re-export did."""
+
+    def __setattr__(self, name: str, value) -> None:
+        if isinstance(value, types.ModuleType) and _LAZY.get(name) == name:
+            return
+        super().__setattr__(name, value)
+
+
+sys.modules[__name__].__class__ = _Package
 
 
 def explore(model_or_fit, data=None, **options):

@@ -1,0 +1,83 @@
+"""The names that load on first use: what a fresh process imports, and what each name is."""
+
+import ast
+import importlib
+import json
+import subprocess
+import sys
+import textwrap
+from pathlib import Path
+
+import numpy as np
+import pytest
+from helpers import hemisphere_grid
+
+import brdffit as bf
+
+SRC = Path(bf.__file__).resolve().parent
+
+
+def _fresh(code: str) -> dict:
+    """Run ``code`` in a new interpreter; it prints one JSON object, which is returned."""
+    run = subprocess.run([sys.executable, "-c", textwrap.dedent(code)], capture_output=True,
+                         text=True, check=True)  # fmt: skip
+    return json.loads(run.stdout.strip().splitlines()[-1])
+
+
+def test_rendering_a_fit_does_not_import_the_fitter(tmp_path):
+    """import brdffit, read a fit's JSON and render it: optimistix and the solver stay out."""
+    path = tmp_path / "fit.json"
+    w, _ = hemisphere_grid(6, 8)
+    wi, wo = np.repeat(w, len(w), 0), np.tile(w, (len(w), 1))
+    kd = np.array([0.3, 0.4, 0.5])
+    bf.fit(bf.Samples(wi, wo, np.tile(kd / np.pi, (len(wi), 1))), "lambert").to_json(path)
+    out = _fresh(f"""
+        import json, sys
+        import brdffit as bf
+        after_import = sorted(m for m in ("optimistix", "lineax", "brdffit.fit", "brdffit.select")
+                              if m in sys.modules)
+        model = bf.FitResult.from_json({str(path)!r}).model
+        bf.render(model, "exact", size=8)
+        after_render = sorted(m for m in ("optimistix", "lineax", "brdffit.fit._solver",
+                                          "brdffit.select") if m in sys.modules)
+        print(json.dumps({{"import": after_import, "render": after_render,
+                           "model": type(model).__name__}}))
+        """)
+    assert out == {"import": [], "render": [], "model": "Lambert"}
+
+
+def test_a_subpackage_import_does_not_hide_the_function_of_its_name():
+    out = _fresh("""
+        import json
+        import brdffit.fit._solve, brdffit.select._select  # binds the subpackages' names
+        import brdffit as bf
+        from brdffit import fit, select
+        print(json.dumps([type(bf.fit).__name__, bf.fit.__module__, fit is bf.fit,
+                          bf.select.__module__, select is bf.select,
+                          bf.fit_many.__module__, bf.Selection.__name__]))
+        """)
+    assert out == ["function", "brdffit.fit._fit", True, "brdffit.select._select", True,
+                   "brdffit.fit._many", "Selection"]  # fmt: skip
+
+
+@pytest.mark.parametrize("package", [bf, importlib.import_module("brdffit.fit")],
+                         ids=["brdffit", "fit"])  # fmt: skip
+def test_the_table_is_the_static_imports(package):
+    """Each package's _LAZY names exactly what its ``if TYPE_CHECKING`` block imports (what
+    the docs and type checkers read), from the same modules."""
+    tree = ast.parse(Path(package.__file__).read_text())
+    block = next(n for n in tree.body if isinstance(n, ast.If)
+                 and ast.unparse(n.test) == "typing.TYPE_CHECKING")  # fmt: skip
+    static = {a.asname or a.name: n.module for n in block.body for a in n.names}
+    assert static == package._LAZY
+    assert set(package._LAZY) <= set(dir(package))
+    for name, module in package._LAZY.items():
+        owner = importlib.import_module(f"{package.__name__}.{module}")
+        assert getattr(package, name) is getattr(owner, name)
+
+
+def test_an_unknown_name_is_an_attribute_error():
+    with pytest.raises(AttributeError, match="no attribute 'no_such_name'"):
+        bf.no_such_name  # noqa: B018
+    with pytest.raises(AttributeError, match="brdffit.fit"):
+        sys.modules["brdffit.fit"].no_such_name  # noqa: B018
