@@ -16,6 +16,7 @@ Every file goes under --out-dir (default ./brdffit-demo); the paths are printed.
 
 from __future__ import annotations
 
+import concurrent.futures
 import os
 import sys
 import time
@@ -55,7 +56,6 @@ def run(args) -> int:
     jax.config.update("jax_enable_x64", True)  # fits in float64; renders stay float32
 
     import brdffit as bf
-    import data_synth as ds
 
     if args.m <= 0 or args.ks < 0 or args.kd < 0 or args.noise < 0 or args.size <= 0:
         raise ValueError("--m, --size must be > 0 and --ks, --kd, --noise >= 0")
@@ -69,35 +69,23 @@ def run(args) -> int:
         **conductor,
     )  # fmt: skip
 
-    t0 = _step(f"synthesising a gonioreflectometer scan of {mat.name} ({mat.source})")
-    rig = ds.hemisphere(theta_i_deg=(10, 30, 50, 70), n_theta_o=18, n_phi_o=36)
-    dense = ds.half_vector_dense(4000, seed=args.seed)
-    geometry = (np.concatenate([rig[0], dense[0]]), np.concatenate([rig[1], dense[1]]))
-    samples = ds.synthesize(truth, geometry, noise=args.noise, seed=args.seed)
-    bf.save(samples, out("scan.csv"))
-    print(f"   {len(samples)} samples, {args.noise:.0%} noise ({time.perf_counter() - t0:.1f} s)")
-
-    # A metal's colour lives in (n, k) (through F); with ks free as well, ks and F
-    # trade off against each other, so the demo holds ks at its true value.
-    t0 = _step(f"fitting a GGX conductor (kd, n, k per channel, alpha; ks held at {args.ks:g})")
-    result = bf.fit(samples, bf.Microfacet(**conductor), fixed={"ks": np.full(3, args.ks)})
-    result.to_json(out("fit.json"))
-    print(result.summary())
-    n_fit, k_fit = (np.asarray(result.params[p]) for p in ("eta", "k"))
-    print(f"   {'':10}{'r':>9}{'g':>9}{'b':>9}")
-    for label, row in (
-        ("n fitted", n_fit), ("n " + mat.name, mat.n), ("k fitted", k_fit), ("k " + mat.name, mat.k)
-    ):  # fmt: skip
-        print(f"   {label:<10}" + "".join(f"{v:9.4f}" for v in row))
-    print(f"   truth: kd {args.kd:g}, ks {args.ks:g}, alpha {args.m:g}")
-
-    t0 = _step(f"rendering {args.size}x{args.size} spheres (Phong shading, default scene)")
-    images = {}
-    for name, model in (("truth", truth), ("fit", result.model)):
+    def image(name, model):
         img = np.asarray(bf.render(model, "phong", size=args.size, dtype=np.float32))
         bf.write_exr(img, out(f"{name}.exr"))
         bf.write_png(img, out(f"{name}.png"), exposure=args.exposure)
-        images[name] = img
+        return img
+
+    # The truth's image does not wait for the fit: it renders and is written on a second
+    # thread while the scan is synthesised and fitted, compiling the renderer (and loading
+    # the image libraries) that the fit's image reuses.
+    pool = concurrent.futures.ThreadPoolExecutor(1, thread_name_prefix="brdffit-demo-truth")
+    truth_image = pool.submit(image, "truth", truth)
+    try:
+        result = _scan_and_fit(args, mat, truth, conductor, out)
+        t0 = _step(f"rendering {args.size}x{args.size} spheres (Phong shading, default scene)")
+        images = {"truth": truth_image.result(), "fit": image("fit", result.model)}
+    finally:
+        pool.shutdown(wait=True, cancel_futures=True)  # no thread outlives the command
     sheet = bf.comparison_sheet(
         images["truth"],
         images["fit"],
@@ -120,3 +108,34 @@ def run(args) -> int:
     ):
         print(f"  {out(name)}")
     return 0
+
+
+def _scan_and_fit(args, mat, truth, conductor, out):
+    """Steps 2 and 3: the scan (written as scan.csv) and its fit (fit.json, printed)."""
+    import numpy as np
+
+    import brdffit as bf
+    import data_synth as ds
+
+    t0 = _step(f"synthesising a gonioreflectometer scan of {mat.name} ({mat.source})")
+    rig = ds.hemisphere(theta_i_deg=(10, 30, 50, 70), n_theta_o=18, n_phi_o=36)
+    dense = ds.half_vector_dense(4000, seed=args.seed)
+    geometry = (np.concatenate([rig[0], dense[0]]), np.concatenate([rig[1], dense[1]]))
+    samples = ds.synthesize(truth, geometry, noise=args.noise, seed=args.seed)
+    bf.save(samples, out("scan.csv"))
+    print(f"   {len(samples)} samples, {args.noise:.0%} noise ({time.perf_counter() - t0:.1f} s)")
+
+    # A metal's colour lives in (n, k) (through F); with ks free as well, ks and F
+    # trade off against each other, so the demo holds ks at its true value.
+    t0 = _step(f"fitting a GGX conductor (kd, n, k per channel, alpha; ks held at {args.ks:g})")
+    result = bf.fit(samples, bf.Microfacet(**conductor), fixed={"ks": np.full(3, args.ks)})
+    result.to_json(out("fit.json"))
+    print(result.summary())
+    n_fit, k_fit = (np.asarray(result.params[p]) for p in ("eta", "k"))
+    print(f"   {'':10}{'r':>9}{'g':>9}{'b':>9}")
+    for label, row in (
+        ("n fitted", n_fit), ("n " + mat.name, mat.n), ("k fitted", k_fit), ("k " + mat.name, mat.k)
+    ):  # fmt: skip
+        print(f"   {label:<10}" + "".join(f"{v:9.4f}" for v in row))
+    print(f"   truth: kd {args.kd:g}, ks {args.ks:g}, alpha {args.m:g}")
+    return result
