@@ -9,7 +9,8 @@
 3. brdffit.fit recovers kd, alpha and (n, k) per channel (ks held at its true value) and
    writes the fit JSON; the fitted (n, k) are printed beside the material's.
 4. The fitted and the true model are rendered on the default scene (Phong shading),
-   written as EXR and sRGB PNG, with a truth | fit | relative-error sheet.
+   written as EXR and sRGB PNG, with a truth | fit | relative-error sheet. The truth's
+   image is made on a second thread while steps 2 and 3 run.
 
 Every file goes under --out-dir (default ./brdffit-demo); the paths are printed.
 """
