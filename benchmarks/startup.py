@@ -31,7 +31,8 @@ option is ``--eta-per-channel`` or ``--per-channel eta``, whichever the variant 
   ``.../jaxpr_to_mlir_module_duration``; *cache load*: the
   ``backend_compile_duration`` of compilations that hit the persistent cache (key,
   read, deserialise); *compile*: that of those that missed. *other*: the rest of the
-  in-process wall (execution, file IO, JAX's backend start, Python).
+  in-process wall (execution, file IO, JAX's backend start, Python); negative where
+  the spans overlap on two threads (the demo renders the truth beside the fit).
 - **Load.** The machine is shared: ``os.getloadavg()`` is recorded before every run.
 """
 
