@@ -268,7 +268,9 @@ class _MicrofacetLobe(AbstractBRDF):
                 at += 1
             return out + scale * self._fresnel_term(cos_d, *p[at:]) * spec  # F per channel
 
-        return _per_channel(channel, (self._specular(g), g.hd), *params)
+        # a conductor's Fresnel term is the heavy part: mapped, not unrolled, over channels
+        unroll = self.fresnel != "conductor"
+        return _per_channel(channel, (self._specular(g), g.hd), *params, unroll=unroll)
 
 
 # -- the general model ----------------------------------------------------------------------

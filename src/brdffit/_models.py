@@ -346,7 +346,7 @@ def _channels(x: Array) -> Array:
 _UNROLL_MAX_CHANNELS = 8
 
 
-def _per_channel(fn, shared: tuple[Array, ...], *params: Array) -> Array:
+def _per_channel(fn, shared: tuple[Array, ...], *params: Array, unroll: bool = True) -> Array:
     """``f`` of shape ``(..., C)``: ``fn(shared, *params)`` per channel.
 
     ``shared`` holds channel-independent arrays of the geometry's shape (computed
@@ -355,12 +355,16 @@ def _per_channel(fn, shared: tuple[Array, ...], *params: Array) -> Array:
     parameters and the results are stacked last, so that XLA runs every channel as a
     contiguous loop, which broadcasting ``(N, 1)`` against ``(C,)`` does not
     (benchmarks/results/eval_throughput.md). More channels (spectral data) use
-    that broadcast form to keep the program small.
+    that broadcast form to keep the program small. ``unroll=False`` maps ``fn`` over
+    the channels with ``jax.vmap`` instead: one copy of ``fn`` in the program, for a
+    heavy ``fn`` such as a conductor's Fresnel term (docs/design/decisions.md).
     """
     params = [_channels(p) for p in params]
     n_channels = int(np.broadcast_shapes(*(p.shape for p in params))[0])
     if n_channels <= _UNROLL_MAX_CHANNELS:
         params = [jnp.broadcast_to(p, (n_channels,)) for p in params]
+        if not unroll:
+            return jax.vmap(lambda *p: fn(shared, *p), out_axes=-1)(*params)
         cols = [fn(shared, *(p[c] for p in params)) for c in range(n_channels)]
         return jnp.stack(cols, axis=-1)
     batch = max((x.ndim for x in shared), default=0)
