@@ -21,7 +21,7 @@ The key of an export holds everything that can change the traced program:
 - the jax and jaxlib versions, the default backend and the config flags that change
   tracing (x64, promotion rules, matmul precision, PRNG);
 - the argument pytree structure (with qualified node type names and static fields),
-  the shape, dtype and weak type of every array leaf, and the value of every non-array
+  the shape, traced dtype and weak type of every array leaf, and the value of every non-array
   leaf (which, as in ``eqx.filter_jit``, is static).
 
 A file stores its full key beside a checksum of the export; an entry whose key text
@@ -257,6 +257,11 @@ def _is_array(x) -> bool:
     return isinstance(x, jax.Array | np.ndarray | np.generic)
 
 
+def _traced_dtype(x) -> np.dtype:
+    """The dtype JAX traces array ``x`` at (float64 is float32 without x64)."""
+    return jax.dtypes.canonicalize_dtype(x.dtype)
+
+
 def _type_name(t: type) -> str:
     return f"{t.__module__}.{t.__qualname__}"
 
@@ -286,7 +291,7 @@ def _key_text(name, key, fn, treedef, leaves, dynamic) -> str:
         if d:
             aval = jax.typeof(x) if isinstance(x, jax.Array) else None
             weak = bool(getattr(aval, "weak_type", False))
-            parts.append(f"{np.shape(x)}:{x.dtype}:{'w' if weak else ''}")
+            parts.append(f"{np.shape(x)}:{_traced_dtype(x)}:{'w' if weak else ''}")
         elif isinstance(x, _PLAIN):
             parts.append(f"={type(x).__name__}:{x!r}")
         else:
@@ -325,9 +330,8 @@ def _load(path: str, text: str, inputs: list, safe: str) -> Callable | None:
         return None
     exported = jax.export.deserialize(bytearray(blob))
     avals = exported.in_avals
-    # JAX traced each input at its canonical dtype (float64 is float32 without x64)
     if len(avals) != len(inputs) or any(
-        tuple(a.shape) != np.shape(x) or a.dtype != jax.dtypes.canonicalize_dtype(x.dtype)
+        tuple(a.shape) != np.shape(x) or a.dtype != _traced_dtype(x)
         for a, x in zip(avals, inputs, strict=True)
     ):
         _log.info("aot: %s takes other inputs; exporting again", path)
