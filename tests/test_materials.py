@@ -31,7 +31,9 @@ def test_table_has_every_name_of_the_issue():
 
 
 def test_shipped_csv_equals_build_table():
-    # The shipped CSV is written with 9 significant digits.
+    # The shipped CSV is written with 9 significant digits. (n, k) is the minimiser of a
+    # smooth cost, found by comparing costs that near it differ by rounding: it is fixed
+    # only to about sqrt(eps) = 1.5e-8 of float64, and moves that much with numpy's kernels.
     rebuilt = {m.name: m for m in build_table()}
     assert sorted(rebuilt) == sorted(bf.materials())
     for name, m in rebuilt.items():
@@ -39,8 +41,8 @@ def test_shipped_csv_equals_build_table():
         assert_allclose(shipped.f0, m.f0, rtol=1e-8, err_msg=name)
         assert_allclose(shipped.eta, m.eta, rtol=1e-8, err_msg=name)
         assert_allclose(shipped.f0_unclipped, m.f0_unclipped, rtol=1e-8, err_msg=name)
-        assert_allclose(shipped.n, m.n, rtol=1e-8, err_msg=name)
-        assert_allclose(shipped.k, m.k, rtol=1e-8, atol=1e-12, err_msg=name)
+        assert_allclose(shipped.n, m.n, rtol=1e-7, err_msg=name)
+        assert_allclose(shipped.k, m.k, rtol=1e-7, atol=1e-12, err_msg=name)
         assert shipped.source == m.source
 
 
