@@ -62,18 +62,40 @@ def test_a_subpackage_import_does_not_hide_the_function_of_its_name():
 
 @pytest.mark.parametrize("package", [bf, importlib.import_module("brdffit.fit")],
                          ids=["brdffit", "fit"])  # fmt: skip
-def test_the_table_is_the_static_imports(package):
-    """Each package's _LAZY names exactly what its ``if TYPE_CHECKING`` block imports (what
-    the docs and type checkers read), from the same modules."""
+def test_every_static_import_is_a_name_of_the_package(package):
+    """Each name that a package's ``if TYPE_CHECKING`` block imports (what the docs and type
+    checkers read) is, at run time, the very object of the module it names."""
     tree = ast.parse(Path(package.__file__).read_text())
     block = next(n for n in tree.body if isinstance(n, ast.If)
                  and ast.unparse(n.test) == "typing.TYPE_CHECKING")  # fmt: skip
-    static = {a.asname or a.name: n.module for n in block.body for a in n.names}
-    assert static == package._LAZY
-    assert set(package._LAZY) <= set(dir(package))
-    for name, module in package._LAZY.items():
-        owner = importlib.import_module(f"{package.__name__}.{module}")
-        assert getattr(package, name) is getattr(owner, name)
+    static = [(a.asname or a.name, n.module, a.name) for n in block.body for a in n.names]
+    assert len(static) > 10 and set(name for name, _, _ in static) <= set(dir(package))
+    for name, module, attr in static:
+        if module is None:  # ``from . import merl``: the submodule itself
+            assert getattr(package, name) is importlib.import_module(f"{package.__name__}.{attr}")
+        else:
+            owner = importlib.import_module(f"{package.__name__}.{module}")
+            assert getattr(package, name) is getattr(owner, attr), name
+
+
+def test_import_and_version_do_not_load_jax():
+    """``import brdffit`` and ``brdffit --version`` load neither JAX nor equinox (the CLI's
+    parser reads NumPy); the registry finds the built-in models with no import of them."""
+    out = _fresh("""
+        import contextlib, io, json, sys
+        import brdffit as bf
+        from brdffit.cli import main
+        printed = io.StringIO()
+        with contextlib.redirect_stdout(printed), contextlib.suppress(SystemExit):
+            main(["--version"])
+        heavy = sorted(m for m in ("jax", "numpy", "equinox") if m in sys.modules)
+        names = bf.model_names()
+        print(json.dumps({"import": heavy, "ggx": "ggx" in names,
+                          "lambert": bf.model_class("lambert").__name__,
+                          "after": "jax" in sys.modules, "version": printed.getvalue().strip()}))
+        """)
+    assert out == {"import": ["numpy"], "ggx": True, "lambert": "Lambert", "after": True,
+                   "version": f"brdffit {bf.__version__}"}  # fmt: skip
 
 
 def test_an_unknown_name_is_an_attribute_error():
@@ -81,3 +103,20 @@ def test_an_unknown_name_is_an_attribute_error():
         bf.no_such_name  # noqa: B018
     with pytest.raises(AttributeError, match="brdffit.fit"):
         sys.modules["brdffit.fit"].no_such_name  # noqa: B018
+
+
+def test_the_registry_imports_every_module_that_registers_a_model():
+    # model_class() imports the built-in models from a list; a module that registers a
+    # model and is missing from it would be found by no lookup in a fresh process
+    registering = {
+        f".{path.stem}"
+        for path in SRC.glob("*.py")
+        if any(
+            isinstance(node, ast.Name) and node.id == "register_model"
+            for node in ast.walk(ast.parse(path.read_text(encoding="utf-8")))
+        )
+        and path.stem not in ("_registry", "__init__")
+    }
+    from brdffit import _registry
+
+    assert registering == set(_registry._BUILTIN)

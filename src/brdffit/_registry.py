@@ -14,12 +14,17 @@ Registered names joined by ``+`` name sums of lobes (:func:`model_class`).
 from __future__ import annotations
 
 import difflib
+import importlib
 from importlib.metadata import entry_points
 
 #: Entry-point group that plugin packages use to add models.
 ENTRY_POINT_GROUP = "brdffit.models"
 
 _MODELS: dict[str, type] = {}
+
+#: The modules of the built-in models, imported at the first lookup (``import brdffit``
+#: imports no model: its names load on first use).
+_BUILTIN = ("._models", "._microfacet", "._oren_nayar", "._ashikhmin_shirley", "._abc")
 
 
 def register_model(cls: type | None = None, *, name: str | None = None):
@@ -45,6 +50,11 @@ def register_model(cls: type | None = None, *, name: str | None = None):
         return c
 
     return add if cls is None else add(cls)
+
+
+def _load_builtins() -> None:
+    for module in _BUILTIN:
+        importlib.import_module(module, __package__)
 
 
 def _load_entry_points() -> None:
@@ -75,6 +85,8 @@ def model_class(name: str) -> type:
 
         return sum_class(tuple(model_class(part) for part in parts))
     if name not in _MODELS:
+        _load_builtins()
+    if name not in _MODELS:
         _load_entry_points()
     if name not in _MODELS:
         close = difflib.get_close_matches(name, list(_MODELS), n=1)
@@ -85,6 +97,7 @@ def model_class(name: str) -> type:
 
 def model_names() -> tuple[str, ...]:
     """Every registered name (entry points included), in registration order."""
+    _load_builtins()
     _load_entry_points()
     return tuple(_MODELS)
 

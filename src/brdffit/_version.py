@@ -1,12 +1,8 @@
-"""``__version__``: the installed version of brdffit, from the package metadata.
+"""``__version__``: brdffit's version, read from here by the build (``[tool.hatch.version]``
+in ``pyproject.toml``), the package top, the fitter's JSON and ``brdffit --version``.
 
-A leaf module (it imports no other brdffit module), so that the package top,
-the fitter's JSON and ``brdffit --version`` all read the version from one place.
+A leaf module holding a literal: reading the installed package's metadata instead costs
+about 0.1 s at every start of the command.
 """
 
-from importlib.metadata import PackageNotFoundError, version
-
-try:
-    __version__ = version("brdffit")
-except PackageNotFoundError:  # running from a source tree without installation
-    __version__ = "0.0.0"
+__version__ = "0.1.0"

@@ -24,20 +24,4 @@ if typing.TYPE_CHECKING:  # what static tools read; at run time these load throu
     from ._solve import SOLVERS as SOLVERS
     from ._solver import LevenbergMarquardt as LevenbergMarquardt
 
-#: Public name -> its module (tests check this against the imports above).
-_LAZY = {
-    "CrossValidation": "_crossval",
-    "cross_validate": "_crossval",
-    "DEFAULT_METRIC": "_fit",
-    "fit": "_fit",
-    "fit_many": "_many",
-    "METRICS": "_metrics",
-    "residual": "_metrics",
-    "signed_cbrt": "_metrics",
-    "FitResult": "_result",
-    "FitWarning": "_result",
-    "SOLVERS": "_solve",
-    "LevenbergMarquardt": "_solver",
-}
-
-__getattr__, __dir__ = _lazy.lazy_names(__name__, _LAZY)
+__getattr__, __dir__ = _lazy.lazy_names(__name__, _lazy.static_imports(__file__))
