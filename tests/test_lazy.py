@@ -3,6 +3,7 @@
 import ast
 import importlib
 import json
+import os
 import subprocess
 import sys
 import textwrap
@@ -120,3 +121,32 @@ def test_the_registry_imports_every_module_that_registers_a_model():
     from brdffit import _registry
 
     assert registering == set(_registry._BUILTIN)
+
+
+def test_a_fit_from_stored_programs_does_not_import_optimistix(tmp_path):
+    # the second process loads both fit programs from the disk cache: optimistix is
+    # imported only to trace one (brdffit.fit._program)
+    code = textwrap.dedent("""
+        import json, sys
+        import numpy as np
+        import brdffit as bf
+        t = np.linspace(0.0, 1.2, 64)
+        wi = np.tile([[0.0, 0.0, 1.0]], (64, 1))
+        wo = np.stack([np.sin(t), 0 * t, np.cos(t)], 1)
+        f = np.tile(np.array([0.5, 0.4, 0.3]) / np.pi, (64, 1))
+        r = bf.fit(bf.Samples(wi, wo, f), "lambert", dtype=np.float32)
+        loaded = {m: m in sys.modules for m in ("optimistix", "lineax")}
+        print(json.dumps({**loaded, "kd": np.asarray(r.model.kd).tolist(),
+                          "converged": bool(r.converged)}))
+        """)  # fmt: skip
+    env = {**os.environ, "BRDFFIT_CACHE_DIR": str(tmp_path)}
+    runs = []
+    for _ in range(2):
+        run = subprocess.run([sys.executable, "-c", code], env=env, capture_output=True, text=True)
+        assert run.returncode == 0, run.stderr[-3000:]
+        runs.append(json.loads(run.stdout.strip().splitlines()[-1]))
+    assert runs[0]["optimistix"] and runs[0]["lineax"]  # the first traces both programs
+    assert not runs[1]["optimistix"] and not runs[1]["lineax"]
+    for out in runs:
+        assert out["converged"]
+        np.testing.assert_allclose(out["kd"], [0.5, 0.4, 0.3], rtol=1e-5)

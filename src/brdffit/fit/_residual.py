@@ -11,7 +11,7 @@ The JVP along the indicator of parameter ``a`` (ones on all its coordinates) is 
 exactly each channel's non-zero column ``q_a``, of shape ``(C, n)``, and
 ``J t = sum_a q_a t[index[a]]``: ``A`` forward products instead of ``p`` (4 instead of
 8 for a three-channel Cook-Torrance). The JVP rule forms ``q`` once per linearisation;
-:func:`~brdffit.fit._solver.channel_normal` forms the normal equations from it. A
+:func:`~brdffit.fit._normal.channel_normal` forms the normal equations from it. A
 model that does not declare it is differentiated by plain forward mode.
 """
 
@@ -25,7 +25,7 @@ import jax.numpy as jnp
 from .._albedo import albedo
 from ._layout import Layout
 from ._metrics import residual, transform_data
-from ._solver import indicators
+from ._normal import indicators
 
 
 def model_values(model, data):

@@ -13,10 +13,10 @@ change only when a step is accepted. :class:`NormalDescent` splits the work as
 MINPACK's ``lmpar`` does: ``query`` (once per accepted point) forms ``J^T J`` and
 ``J^T r``; ``step`` (once per trust-region radius) adds ``lambda I`` and solves the
 ``p x p`` system by Cholesky. Where the model's channels are independent it forms
-``J^T J`` from per-channel Gram matrices (:func:`channel_normal`). Normal equations
-square the condition number of ``J``; they are solved with the columns scaled to unit
-norm (Jacobi preconditioning, which leaves the step unchanged), so that float32 fits
-stay well conditioned too. The damping is Marquardt's, ``lambda D^2`` with ``D^2`` the
+``J^T J`` from per-channel Gram matrices (:func:`~brdffit.fit._normal.channel_normal`).
+Normal equations square the condition number of ``J``; they are solved with the columns
+scaled to unit norm (Jacobi preconditioning, which leaves the step unchanged), so that
+float32 fits stay well conditioned too. The damping is Marquardt's, ``lambda D^2`` with ``D^2`` the
 diagonal of ``J^T J`` under a floor (:data:`DAMPING_FLOOR`), and no coordinate moves by
 more than :data:`MAX_STEP` in one step.
 
@@ -51,9 +51,10 @@ from collections.abc import Callable
 import equinox as eqx
 import jax
 import jax.numpy as jnp
-import numpy as np
 import optimistix as optx
 from jax import Array
+
+from ._normal import channel_normal
 
 #: :meth:`NormalDescent.exhausted`: the relative cost reduction below which no step is
 #: worth taking (MINPACK's ``ftol``; scipy's default is 1e-8). The step left then moves a
@@ -86,49 +87,6 @@ MAX_STEP = 5.0
 TRUST_REGION = {"high_cutoff": 0.5, "high_constant": 100.0, "low_constant": 0.1}
 
 
-def indicators(channels, p: int) -> np.ndarray:
-    """``(A, p)``: row ``a`` is one on the coordinates of parameter ``a``, zero elsewhere."""
-    out = np.zeros((len(channels), p))
-    for a, coords in enumerate(channels):
-        out[a, list(coords)] = 1.0
-    return out
-
-
-def channel_normal(channels, jvp, residual: Array, p: int, *, sandwich: bool = False):
-    r"""``(J^T J, J^T r)`` (and ``J^T diag(r^2) J`` if ``sandwich``) of a residual Jacobian.
-
-    The residuals are ``C`` channels one after another (row ``c n + k`` is channel ``c``
-    of sample ``k``), and channel ``c`` depends on parameter ``a`` only through the
-    coordinate ``channels[a][c]``. Each row of ``J`` then has one non-zero per parameter,
-    and ``J`` applied to the indicator of parameter ``a`` is that column for every
-    channel, ``q_a``: ``A`` products give the whole Jacobian, and its normal equations
-    are per-channel ``A x A`` Gram matrices scattered into ``p x p``. With
-    ``channels[j] = (j,)`` (one channel, every coordinate its own parameter) this is the
-    dense ``J^T J``. ``jvp(t)`` is ``J t`` (a lineax operator's ``mv``, or a linearised
-    function).
-    """
-    index = np.asarray(channels)  # (A, C)
-    n_par, n_ch = index.shape
-    dtype = residual.dtype
-    scatter = np.zeros((n_ch, n_par, p))  # one-hot: (c, a) -> coordinate
-    for a in range(n_par):
-        scatter[np.arange(n_ch), a, index[a]] = 1.0
-    q = jax.vmap(jvp)(jnp.asarray(indicators(channels, p), dtype))
-    q = q.reshape(n_par, n_ch, -1)
-    r = residual.reshape(n_ch, -1)
-    scatter = jnp.asarray(scatter, dtype)
-
-    def spread(gram):  # (C, A, A) -> (p, p)
-        return jnp.einsum("cap,cab,cbq->pq", scatter, gram, scatter)
-
-    jtj = spread(jnp.einsum("ack,bck->cab", q, q))
-    jtr = jnp.einsum("cap,ca->p", scatter, jnp.einsum("ack,ck->ca", q, r))
-    if not sandwich:
-        return jtj, jtr
-    qr = q * r[None]
-    return jtj, jtr, spread(jnp.einsum("ack,bck->cab", qr, qr))
-
-
 def cholesky_solve(matrix: Array, vector: Array) -> Array:
     """``matrix^-1 vector`` for a symmetric positive definite ``matrix``; NaN if it is not."""
     factor = jnp.linalg.cholesky(matrix)
@@ -155,8 +113,8 @@ class NormalDescent(optx.AbstractDescent):
 
     Attributes:
         channels: ``channels[a][c]``, the coordinate of parameter ``a`` that channel ``c``
-            uses (see :func:`channel_normal`); ``None``: dense (one channel, every
-            coordinate its own parameter).
+            uses (see :func:`~brdffit.fit._normal.channel_normal`); ``None``: dense (one
+            channel, every coordinate its own parameter).
         rtol, atol, norm: the solver's, for the ``xtol`` stop.
         budget: the most steps to accept; then the descent returns zero steps and the
             solve ends there (``None``: no limit). An array, so that one compiled solve
