@@ -61,8 +61,9 @@ def test_a_subpackage_import_does_not_hide_the_function_of_its_name():
                    "brdffit.fit._many", "Selection"]  # fmt: skip
 
 
-@pytest.mark.parametrize("package", [bf, importlib.import_module("brdffit.fit")],
-                         ids=["brdffit", "fit"])  # fmt: skip
+@pytest.mark.parametrize("package", [bf] + [importlib.import_module(f"brdffit.{p}")
+                                             for p in ("fit", "io")],
+                         ids=["brdffit", "fit", "io"])  # fmt: skip
 def test_every_static_import_is_a_name_of_the_package(package):
     """Each name that a package's ``if TYPE_CHECKING`` block imports (what the docs and type
     checkers read) is, at run time, the very object of the module it names."""
@@ -150,3 +151,17 @@ def test_a_fit_from_stored_programs_does_not_import_optimistix(tmp_path):
     for out in runs:
         assert out["converged"]
         np.testing.assert_allclose(out["kd"], [0.5, 0.4, 0.3], rtol=1e-5)
+
+
+def test_reading_a_table_does_not_import_the_renderer(tmp_path):
+    path = tmp_path / "t.csv"
+    w, _ = hemisphere_grid(4, 4)
+    bf.save(bf.Samples(w, w[::-1], np.full((len(w), 3), 0.1)), path)
+    out = _fresh(f"""
+        import json, sys
+        import brdffit as bf
+        n = len(bf.load({str(path)!r}).wi)
+        heavy = ("brdffit.render", "OpenEXR", "brdffit.io._obj")
+        print(json.dumps({{"n": n, "loaded": sorted(m for m in heavy if m in sys.modules)}}))
+        """)  # fmt: skip
+    assert out == {"n": len(w), "loaded": []}

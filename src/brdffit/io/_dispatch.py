@@ -2,25 +2,30 @@
 
 from __future__ import annotations
 
+import importlib
 import inspect
 import os
 
-from ._csv import read_csv, write_csv
-from ._merl import load_merl, save_merl
-from ._npz import read_npz, write_npz
-from ._pbrt import read_pbrt_brdf
-from ._rgl import load_rgl
-
-#: Extension -> reader. Each reader takes the path and keyword-only options.
+#: Extension -> reader, as (module, function): a format's module is imported when a file
+#: of it is read. Each reader takes the path and keyword-only options.
 READERS = {
-    ".csv": read_csv,
-    ".binary": load_merl,
-    ".brdf": read_pbrt_brdf,
-    ".npz": read_npz,
-    ".bsdf": load_rgl,
+    ".csv": ("._csv", "read_csv"),
+    ".binary": ("._merl", "load_merl"),
+    ".brdf": ("._pbrt", "read_pbrt_brdf"),
+    ".npz": ("._npz", "read_npz"),
+    ".bsdf": ("._rgl", "load_rgl"),
 }
-#: Extension -> writer ``(obj, path)``.
-WRITERS = {".csv": write_csv, ".binary": save_merl, ".npz": write_npz}
+#: Extension -> writer ``(obj, path)``, as (module, function).
+WRITERS = {
+    ".csv": ("._csv", "write_csv"),
+    ".binary": ("._merl", "save_merl"),
+    ".npz": ("._npz", "write_npz"),
+}
+
+
+def _function(entry: tuple[str, str]):
+    module, name = entry
+    return getattr(importlib.import_module(module, __package__), name)
 
 
 def _ext(path) -> str:
@@ -54,7 +59,7 @@ def load(path, **options):
             f"`load(path)`: unknown extension {ext!r} in {os.fspath(path)!r}; "
             f"expected one of {', '.join(READERS)}."
         )
-    reader = READERS[ext]
+    reader = _function(READERS[ext])
     allowed = [p for p in inspect.signature(reader).parameters if p != "path"]
     for key in options:
         if key not in allowed:
@@ -80,7 +85,7 @@ def save(obj, path) -> None:
             f"`save(obj, path)`: cannot write {ext!r} files ({os.fspath(path)!r}); "
             f"expected one of {', '.join(WRITERS)}."
         )
-    WRITERS[ext](obj, path)
+    _function(WRITERS[ext])(obj, path)
 
 
 __all__ = ["load", "save", "READERS", "WRITERS"]
