@@ -97,3 +97,15 @@ def test_small_negative_values_are_accepted(table):
     v = np.array(table.values)
     v[::10] = -1e-4
     assert np.isfinite(brdffit.fit(table.with_values(v), metric="cube-root", multistart=1).cost)
+
+
+def test_float64_samples_without_x64_name_both_ways_out(table):
+    import jax
+
+    assert np.asarray(table.values).dtype == np.float64
+    with jax.enable_x64(False):
+        with pytest.raises(ValueError, match=r"a fit of float64 samples needs JAX's x64 .*"
+                                             r"dtype=numpy\.float32"):  # fmt: skip
+            brdffit.fit(table)
+        with pytest.raises(ValueError, match=r"`fit\(dtype=float64\)` needs"):
+            brdffit.fit(table, dtype=np.float64)

@@ -94,15 +94,17 @@ def _tolerances(dtype) -> tuple[float, float]:
 
 
 def _resolve_dtype(dtype, values) -> np.dtype:
+    given = dtype is not None
     if dtype is None:
         dtype = values.dtype if np.issubdtype(values.dtype, np.floating) else jnp.result_type(float)
     dtype = np.dtype(dtype)
     if not np.issubdtype(dtype, np.floating):
         raise ValueError(f"`fit(dtype=...)` must be a floating dtype, got {dtype}.")
     if dtype == np.float64 and not jax.config.jax_enable_x64:
+        what = "`fit(dtype=float64)`" if given else "a fit of float64 samples"
         raise ValueError(
-            "`fit(dtype=float64)` needs JAX's x64 mode: "
-            "call jax.config.update('jax_enable_x64', True) first."
+            f"{what} needs JAX's x64 mode: call jax.config.update('jax_enable_x64', True) "
+            "first, or pass dtype=numpy.float32."
         )
     return dtype
 
