@@ -72,3 +72,19 @@ def pytest_unconfigure(config):
     path = config.stash.get(_CACHE_KEY, None)
     if path:
         shutil.rmtree(path, ignore_errors=True)
+
+
+#: Modules whose tests take the longest (the default ladder on cayman, the notebooks):
+#: collected first, so that under xdist neither worker is left running one of them alone
+#: at the end of the session.
+_LONGEST_FIRST = ("test_select.py", "test_notebooks.py")
+
+
+def pytest_collection_modifyitems(config, items):
+    del config
+
+    def rank(item) -> int:
+        name = item.path.name
+        return _LONGEST_FIRST.index(name) if name in _LONGEST_FIRST else len(_LONGEST_FIRST)
+
+    items.sort(key=rank)  # stable: the order within each module is kept
