@@ -18,10 +18,12 @@ import brdffit as bf
 SRC = Path(bf.__file__).resolve().parent
 
 
-def _fresh(code: str) -> dict:
-    """Run ``code`` in a new interpreter; it prints one JSON object, which is returned."""
+def _fresh(code: str, **env: str) -> dict:
+    """Run ``code`` in a new interpreter (``env`` added to the environment); it prints one
+    JSON object, which is returned."""
     run = subprocess.run([sys.executable, "-c", textwrap.dedent(code)], capture_output=True,
-                         text=True, check=True)  # fmt: skip
+                         text=True, env={**os.environ, **env})  # fmt: skip
+    assert run.returncode == 0, run.stderr[-3000:]
     return json.loads(run.stdout.strip().splitlines()[-1])
 
 
@@ -127,7 +129,7 @@ def test_the_registry_imports_every_module_that_registers_a_model():
 def test_a_fit_from_stored_programs_does_not_import_optimistix(tmp_path):
     # the second process loads both fit programs from the disk cache: optimistix is
     # imported only to trace one (brdffit.fit._program)
-    code = textwrap.dedent("""
+    code = """
         import json, sys
         import numpy as np
         import brdffit as bf
@@ -139,13 +141,8 @@ def test_a_fit_from_stored_programs_does_not_import_optimistix(tmp_path):
         loaded = {m: m in sys.modules for m in ("optimistix", "lineax")}
         print(json.dumps({**loaded, "kd": np.asarray(r.model.kd).tolist(),
                           "converged": bool(r.converged)}))
-        """)  # fmt: skip
-    env = {**os.environ, "BRDFFIT_CACHE_DIR": str(tmp_path)}
-    runs = []
-    for _ in range(2):
-        run = subprocess.run([sys.executable, "-c", code], env=env, capture_output=True, text=True)
-        assert run.returncode == 0, run.stderr[-3000:]
-        runs.append(json.loads(run.stdout.strip().splitlines()[-1]))
+        """  # fmt: skip
+    runs = [_fresh(code, BRDFFIT_CACHE_DIR=str(tmp_path)) for _ in range(2)]
     assert runs[0]["optimistix"] and runs[0]["lineax"]  # the first traces both programs
     assert not runs[1]["optimistix"] and not runs[1]["lineax"]
     for out in runs:

@@ -75,7 +75,7 @@ def _traced_solve(config: SolveConfig, y0s, template, data) -> dict:
 
 
 def result_message(code: int) -> str:
-    """optimistix's message for a :func:`result_code`."""
+    """optimistix's message for a :func:`~brdffit.fit._program.result_code`."""
     import optimistix as optx
 
     from ._program import RESULT_NAMES
