@@ -28,11 +28,10 @@ import os
 import sys
 import time
 
-# One XLA thread: on a small or shared machine the thread pool's per-op barriers cost
-# more than they save for problems of this size (measured: 10-30x faster here).
-os.environ.setdefault(
-    "XLA_FLAGS", "--xla_cpu_multi_thread_eigen=false intra_op_parallelism_threads=1"
-)
+from brdffit.cli import XLA_FLAGS  # imports neither jax nor a model
+
+# XLA as the CLI runs it (one thread, the faster-compiling emitters) unless XLA_FLAGS is set
+os.environ.setdefault("XLA_FLAGS", XLA_FLAGS)
 
 import jax  # noqa: E402
 

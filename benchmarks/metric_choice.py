@@ -30,9 +30,10 @@ import sys
 import tempfile
 import time
 
-os.environ.setdefault(
-    "XLA_FLAGS", "--xla_cpu_multi_thread_eigen=false intra_op_parallelism_threads=1"
-)
+from brdffit.cli import XLA_FLAGS  # imports neither jax nor a model
+
+# XLA as the CLI runs it (one thread, the faster-compiling emitters) unless XLA_FLAGS is set
+os.environ.setdefault("XLA_FLAGS", XLA_FLAGS)
 
 import jax  # noqa: E402
 

@@ -162,3 +162,25 @@ def test_reading_a_table_does_not_import_the_renderer(tmp_path):
         print(json.dumps({{"n": n, "loaded": sorted(m for m in heavy if m in sys.modules)}}))
         """)  # fmt: skip
     assert out == {"n": len(w), "loaded": []}
+
+
+def test_the_clis_xla_flags_are_ones_this_jaxlib_accepts():
+    """XLA aborts a process on a flag it does not know: the CLI's default flags name the
+    older loop emitters only on a jaxlib that has them, and a fresh process run with
+    exactly those flags fits a table (Lambert's kd comes back)."""
+    from importlib.metadata import version
+
+    from brdffit.cli import XLA_FLAGS
+
+    jaxlib = tuple(int(x) for x in version("jaxlib").split(".")[:2])
+    assert ("--xla_cpu_use_fusion_emitters=false" in XLA_FLAGS) == (jaxlib >= (0, 10))
+    out = _fresh("""
+        import json
+        import numpy as np
+        import brdffit as bf
+        w = np.array([[0, 0, 1], [0.6, 0, 0.8], [0, 0.6, 0.8], [-0.6, 0, 0.8]], np.float32)
+        wi, wo = np.repeat(w, 4, 0), np.tile(w, (4, 1))
+        fit = bf.fit(bf.Samples(wi, wo, np.full((16, 3), 0.25 / np.pi, np.float32)), "lambert")
+        print(json.dumps({"kd": float(np.asarray(fit.params["kd"]).reshape(-1)[0])}))
+        """, XLA_FLAGS=XLA_FLAGS, JAX_COMPILATION_CACHE_DIR="", BRDFFIT_CACHE_DIR="off")
+    assert abs(out["kd"] - 0.25) < 1e-5

@@ -32,15 +32,32 @@ def _cache_dir() -> str:
     return os.path.join(base, "brdffit", "jax")
 
 
-#: One XLA thread unless the user sets XLA_FLAGS: for fits of 1e3-1e5 samples the thread
-#: pool's per-op barriers cost more than they save, badly so on shared machines.
-XLA_FLAGS = "--xla_cpu_multi_thread_eigen=false intra_op_parallelism_threads=1"
+def _xla_flags() -> str:
+    flags = "--xla_cpu_multi_thread_eigen=false intra_op_parallelism_threads=1"
+    from importlib.metadata import PackageNotFoundError, version
+
+    try:
+        major, minor = (int(x) for x in version("jaxlib").split(".")[:2])
+    except (PackageNotFoundError, ValueError):
+        return flags
+    # XLA aborts the process on a flag it does not know: only where it is known to exist
+    if (major, minor) >= (0, 10):
+        flags = "--xla_cpu_use_fusion_emitters=false " + flags
+    return flags
+
+
+#: XLA's flags unless the user sets XLA_FLAGS. One thread: for fits of 1e3-1e5 samples
+#: the thread pool's per-op barriers cost more than they save, badly so on shared machines.
+#: XLA's older loop emitters (jaxlib >= 0.10): a fit's programs compile in about two
+#: thirds of the time and run as fast (benchmarks/results/notes.md).
+XLA_FLAGS = _xla_flags()
 
 
 def configure_jax() -> str:
     """Set JAX up for the CLI, before its backend starts; returns the compilation cache dir.
 
-    - One XLA thread (:data:`XLA_FLAGS`) unless ``XLA_FLAGS`` is set.
+    - One XLA thread and XLA's older loop emitters (:data:`XLA_FLAGS`) unless
+      ``XLA_FLAGS`` is set.
     - CPU computations run inline in the calling thread, not dispatched asynchronously:
       every command waits for its results at once, and the hand-over to XLA's thread
       costs time on every small fit (benchmarks/results/notes.md); worker threads still
