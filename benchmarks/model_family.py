@@ -28,10 +28,10 @@ import sys
 import tempfile
 import time
 
-from brdffit.cli import XLA_FLAGS  # imports neither jax nor a model
+from brdffit.cli import xla_flags  # imports neither jax nor a model
 
 # XLA as the CLI runs it (one thread, the faster-compiling emitters) unless XLA_FLAGS is set
-os.environ.setdefault("XLA_FLAGS", XLA_FLAGS)
+os.environ.setdefault("XLA_FLAGS", xla_flags())
 
 import jax  # noqa: E402
 

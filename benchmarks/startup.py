@@ -109,8 +109,8 @@ def _probe(out: str, argv: list[str]) -> int:
 
 _RASTER = """
 import json, os, sys, time
-from brdffit.cli import XLA_FLAGS
-os.environ.setdefault("XLA_FLAGS", XLA_FLAGS)
+import brdffit.cli as cli  # the variant's own flags (a constant before xla_flags())
+os.environ.setdefault("XLA_FLAGS", cli.xla_flags() if hasattr(cli, "xla_flags") else cli.XLA_FLAGS)
 import brdffit as bf
 from brdffit.render import _raster
 size = int(sys.argv[1])

@@ -6,12 +6,12 @@ import tempfile
 
 import pytest
 
-from brdffit.cli import XLA_FLAGS  # the CLI's flags; imports neither jax nor a model
+from brdffit.cli import xla_flags  # imports neither jax nor a model
 
 os.environ.setdefault("BRDFFIT_CACHE_DIR", "off")
 # XLA as the CLI runs it: one thread (on 2 shared cores the thread pool's per-op barriers
 # cost more than they save at test sizes), and the emitters that compile faster.
-os.environ.setdefault("XLA_FLAGS", XLA_FLAGS)
+os.environ.setdefault("XLA_FLAGS", xla_flags())
 
 import jax  # noqa: E402
 from jaxtyping import install_import_hook  # noqa: E402

@@ -170,10 +170,11 @@ def test_the_clis_xla_flags_are_ones_this_jaxlib_accepts():
     exactly those flags fits a table (Lambert's kd comes back)."""
     from importlib.metadata import version
 
-    from brdffit.cli import XLA_FLAGS
+    from brdffit.cli import xla_flags
 
     jaxlib = tuple(int(x) for x in version("jaxlib").split(".")[:2])
-    assert ("--xla_cpu_use_fusion_emitters=false" in XLA_FLAGS) == (jaxlib >= (0, 10))
+    flags = xla_flags()
+    assert ("--xla_cpu_use_fusion_emitters=false" in flags) == (jaxlib >= (0, 10))
     out = _fresh("""
         import json
         import numpy as np
@@ -182,5 +183,5 @@ def test_the_clis_xla_flags_are_ones_this_jaxlib_accepts():
         wi, wo = np.repeat(w, 4, 0), np.tile(w, (4, 1))
         fit = bf.fit(bf.Samples(wi, wo, np.full((16, 3), 0.25 / np.pi, np.float32)), "lambert")
         print(json.dumps({"kd": float(np.asarray(fit.params["kd"]).reshape(-1)[0])}))
-        """, XLA_FLAGS=XLA_FLAGS, JAX_COMPILATION_CACHE_DIR="", BRDFFIT_CACHE_DIR="off")
+        """, XLA_FLAGS=flags, JAX_COMPILATION_CACHE_DIR="", BRDFFIT_CACHE_DIR="off")
     assert abs(out["kd"] - 0.25) < 1e-5

@@ -11,6 +11,7 @@ from __future__ import annotations
 import argparse
 import importlib
 import os
+import re
 import sys
 
 #: Subcommand name -> module (relative to this package), in --help order.
@@ -32,31 +33,31 @@ def _cache_dir() -> str:
     return os.path.join(base, "brdffit", "jax")
 
 
-def _xla_flags() -> str:
-    flags = "--xla_cpu_multi_thread_eigen=false intra_op_parallelism_threads=1"
-    from importlib.metadata import PackageNotFoundError, version
+def xla_flags() -> str:
+    """XLA's flags for the CLI, set unless the user sets ``XLA_FLAGS``.
 
-    try:
-        major, minor = (int(x) for x in version("jaxlib").split(".")[:2])
-    except (PackageNotFoundError, ValueError):
-        return flags
-    # XLA aborts the process on a flag it does not know: only where it is known to exist
-    if (major, minor) >= (0, 10):
+    - One thread: for fits of 1e3-1e5 samples the thread pool's per-op barriers cost
+      more than they save, badly so on shared machines.
+    - XLA's older loop emitters, on jaxlib 0.10 and later (XLA stops a process on a flag
+      it does not know): a fit's programs compile in about two thirds of the time and
+      run as fast (benchmarks/results/notes.md).
+
+    Reads jaxlib's version, which JAX imports anyway (not ``importlib.metadata``, which
+    would add 40 ms to every command).
+    """
+    from jaxlib.version import __version__
+
+    flags = "--xla_cpu_multi_thread_eigen=false intra_op_parallelism_threads=1"
+    release = re.match(r"(\d+)\.(\d+)", __version__)
+    if release and (int(release[1]), int(release[2])) >= (0, 10):
         flags = "--xla_cpu_use_fusion_emitters=false " + flags
     return flags
-
-
-#: XLA's flags unless the user sets XLA_FLAGS. One thread: for fits of 1e3-1e5 samples
-#: the thread pool's per-op barriers cost more than they save, badly so on shared machines.
-#: XLA's older loop emitters (jaxlib >= 0.10): a fit's programs compile in about two
-#: thirds of the time and run as fast (benchmarks/results/notes.md).
-XLA_FLAGS = _xla_flags()
 
 
 def configure_jax() -> str:
     """Set JAX up for the CLI, before its backend starts; returns the compilation cache dir.
 
-    - One XLA thread and XLA's older loop emitters (:data:`XLA_FLAGS`) unless
+    - XLA's flags (:func:`xla_flags`: one thread, the older loop emitters) unless
       ``XLA_FLAGS`` is set.
     - CPU computations run inline in the calling thread, not dispatched asynchronously:
       every command waits for its results at once, and the hand-over to XLA's thread
@@ -65,7 +66,8 @@ def configure_jax() -> str:
     - JAX's persistent compilation cache in the user cache directory
       (:func:`enable_compilation_cache`).
     """
-    os.environ.setdefault("XLA_FLAGS", XLA_FLAGS)
+    if "XLA_FLAGS" not in os.environ:
+        os.environ["XLA_FLAGS"] = xla_flags()
     import jax
 
     jax.config.update("jax_cpu_enable_async_dispatch", False)
