@@ -17,12 +17,13 @@ demo: $(STAMP)
 
 # the docs build runs without -q: with it, mkdocs 1.6 does not count the warnings that
 # --strict turns into failures (a broken link passed)
-# pytest workers (pytest-xdist): the tests are single-threaded, so one per core
+# pytest workers (pytest-xdist): the tests are single-threaded, so one per core; the 15
+# slowest tests are listed, so that a run shows which ones set its length
 WORKERS ?= 2
 
 test: $(STAMP)
 	$(BIN)/ruff check .
-	$(BIN)/python -m pytest -q -n $(WORKERS)
+	$(BIN)/python -m pytest -q -n $(WORKERS) --durations=15
 	NO_MKDOCS_2_WARNING=1 $(BIN)/mkdocs build --strict
 
 # the documentation site, into site/ (open site/index.html)
