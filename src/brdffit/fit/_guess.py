@@ -176,15 +176,19 @@ def grid_search(template, data: dict, metric: str, gridded: tuple[str, ...], lin
         ss = jnp.sum(r * r)
         return jnp.where(jnp.isfinite(ss), ss, jnp.inf), x.T  # (L, C)
 
+    # the points in batches of _BATCH, one batch after another ((G, n) intermediates would
+    # not stay in cache); the last batch padded with the last point, since lax.map
+    # compiles a remainder as a second copy of the whole evaluation
+    points = jnp.minimum(jnp.arange(-(-n_points // _BATCH) * _BATCH), n_points - 1)
     if n_points == 1 and not gridded:
         scores, solved = jax.tree_util.tree_map(lambda a: a[None], point(0))
     elif not linear:
         # the scores alone: lax.map's batching fails on the empty (0, C) solved values
-        scores = jax.lax.map(lambda k: point(k)[0], jnp.arange(n_points), batch_size=_BATCH)
+        scores = jax.lax.map(lambda k: point(k)[0], points, batch_size=_BATCH)[:n_points]
         solved = None
     else:
-        # one grid point after another: (G, n) intermediates would not stay in cache
-        scores, solved = jax.lax.map(point, jnp.arange(n_points), batch_size=_BATCH)
+        scores, solved = jax.lax.map(point, points, batch_size=_BATCH)
+        scores, solved = scores[:n_points], solved[:n_points]
     return grid, scores, {n: solved[:, j] for j, n in enumerate(linear)}
 
 
