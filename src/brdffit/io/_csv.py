@@ -26,11 +26,10 @@ from __future__ import annotations
 import logging
 import os
 
-import jax.numpy as jnp
+import jax
 import numpy as np
 
 from .._atomic import atomic_open
-from .._frame import spherical_to_dir
 from .._samples import SampleMeta, Samples
 from ._errors import FormatError
 
@@ -205,21 +204,30 @@ def read_csv(path, *, check_units: bool = True) -> Samples:
             raise FormatError(
                 path, f"column 'weight': negative weight {col[WEIGHT][r]:g}", line=int(lineno_of[r])
             )
-        weight = jnp.asarray(col[WEIGHT])
+        weight = jax.device_put(col[WEIGHT])
     channels = RGB if "r" in col else VALUE
     values = np.stack([col[c] for c in channels], axis=1)
     n_negative = int(np.sum(np.any(values < 0, axis=1)))
     if n_negative:
         log.info("%s: kept %d samples with negative values (counted in meta)", path, n_negative)
     rad = np.deg2rad(np.stack([col[a] for a in ANGLES]))
+    # computed on the host and put on the device: JAX would compile (or load from its disk
+    # cache) a program for each operation and shape of a table read
     return Samples(
-        spherical_to_dir(rad[0], rad[1]),
-        spherical_to_dir(rad[2], rad[3]),
-        jnp.asarray(values),
+        jax.device_put(_dirs(rad[0], rad[1])),
+        jax.device_put(_dirs(rad[2], rad[3])),
+        jax.device_put(values),
         weight,
         channels=channels,
         meta=SampleMeta(source=path, format="csv", n_negative=n_negative),
     )
+
+
+def _dirs(theta: np.ndarray, phi: np.ndarray) -> np.ndarray:
+    """Unit vectors ``(N, 3)`` at polar angles ``theta`` and azimuths ``phi`` (radians; the
+    inverse of :func:`_angles_deg`)."""
+    st = np.sin(theta)
+    return np.stack([st * np.cos(phi), st * np.sin(phi), np.cos(theta)], axis=-1)
 
 
 def _angles_deg(w: np.ndarray) -> tuple[np.ndarray, np.ndarray]:

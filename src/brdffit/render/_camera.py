@@ -23,6 +23,7 @@ where ``(x_v, y_v, z_v)`` are the point's coordinates along ``right, up', forwar
 from __future__ import annotations
 
 import equinox as eqx
+import jax
 import jax.numpy as jnp
 import numpy as np
 from jax import Array
@@ -97,9 +98,13 @@ class OrthographicCamera(_Camera):
         if not (np.isfinite(half_width) and half_width > 0):
             raise ValueError(f"`OrthographicCamera(half_width)` must be > 0, got {half_width!r}.")
         eye, right, up_, fwd = _basis(eye, target, up, "OrthographicCamera")
-        self.eye, self.right, self.up, self.forward = map(jnp.asarray, (eye, right, up_, fwd))
-        # from numpy, not a Python float: no traced conversion outside jit
-        self.half_width = jnp.asarray(np.asarray(float(half_width)))
+        # converted on the host and put on the device: jnp.asarray compiles a staging
+        # program per shape and dtype (loaded from the disk cache in every process)
+        dtype = jnp.result_type(float)
+        self.eye, self.right, self.up, self.forward = (
+            jax.device_put(np.asarray(a, dtype)) for a in (eye, right, up_, fwd)
+        )
+        self.half_width = jax.device_put(np.asarray(half_width, dtype))
 
     def project(
         self, p: Float[ArrayLike, "*batch 3"], size: int

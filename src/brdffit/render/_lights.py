@@ -17,6 +17,7 @@ reflected radiance is then ``L = f(wi, wo) E max(0, n.wi)``.
 from __future__ import annotations
 
 import equinox as eqx
+import jax
 import jax.numpy as jnp
 import numpy as np
 from jax import Array
@@ -35,7 +36,13 @@ def _power(api: str, name: str, value) -> Array:
         raise ValueError(
             f"`{api}({name})` must be a finite scalar or (C,) vector >= 0, got {value!r}."
         )
-    return jnp.asarray(arr)
+    return _device(arr)
+
+
+def _device(arr: np.ndarray) -> Array:
+    """``arr`` on the device in JAX's default float (jnp.asarray would compile a staging
+    program per shape, loaded from the disk cache in every process)."""
+    return jax.device_put(np.asarray(arr, jnp.result_type(float)))
 
 
 def _vec3(api: str, name: str, value) -> np.ndarray:
@@ -56,7 +63,7 @@ class DirectionalLight(eqx.Module):
         norm = np.linalg.norm(d)
         if not norm > 0:
             raise ValueError(f"`DirectionalLight(direction)` must be non-zero, got {d.tolist()}.")
-        self.direction = jnp.asarray(d / norm)
+        self.direction = _device(d / norm)
         self.irradiance = _power("DirectionalLight", "irradiance", irradiance)
 
     def incident(
@@ -79,7 +86,7 @@ class PointLight(eqx.Module):
     intensity: Float[Array, "*channels"]
 
     def __init__(self, position=(2.0, 2.0, 4.0), intensity=1.0):
-        self.position = jnp.asarray(_vec3("PointLight", "position", position))
+        self.position = _device(_vec3("PointLight", "position", position))
         self.intensity = _power("PointLight", "intensity", intensity)
 
     def incident(

@@ -24,6 +24,7 @@ are read by :func:`brdffit.io.load_obj`, which builds its mesh with :func:`make_
 from __future__ import annotations
 
 import equinox as eqx
+import jax
 import jax.numpy as jnp
 import numpy as np
 from jax import Array
@@ -166,11 +167,13 @@ def make_mesh(vertices, faces, normals=None, *, sphere=None, dtype=None, where="
             raise ValueError(f"{where}: `normals` must be finite with shape {v.shape}.")
         vn = _unit(vn)
     dtype = dtype or jnp.result_type(float)
+    # converted on the host and put on the device: jnp.asarray compiles a staging program
+    # per shape and dtype (loaded from the disk cache in every process)
     return Mesh(
-        vertices=jnp.asarray(v, dtype),
-        faces=jnp.asarray(f, jnp.int32),
-        normals=jnp.asarray(vn, dtype),
-        face_normals=jnp.asarray(face_normals(v, f), dtype),
+        vertices=jax.device_put(np.asarray(v, dtype)),
+        faces=jax.device_put(f.astype(np.int32)),
+        normals=jax.device_put(np.asarray(vn, dtype)),
+        face_normals=jax.device_put(np.asarray(face_normals(v, f), dtype)),
         sphere=sphere,
     )
 
