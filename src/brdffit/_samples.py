@@ -8,6 +8,7 @@ from __future__ import annotations
 from dataclasses import dataclass, field, replace
 
 import equinox as eqx
+import jax
 import jax.numpy as jnp
 import numpy as np
 from jax import Array
@@ -143,9 +144,9 @@ class Samples(eqx.Module):
         """A subset by boolean mask or integer index array (host-side, not jittable)."""
         index = np.asarray(index)
 
-        def pick(a):  # on the host: a JAX gather compiles for every index shape
+        def pick(a):  # on the host: a JAX gather (or jnp.asarray) compiles per index shape
             out = np.asarray(a)[index]
-            return jnp.asarray(out) if isinstance(a, Array) else out
+            return jax.device_put(out) if isinstance(a, Array) else out
 
         return Samples(
             pick(self.wi),

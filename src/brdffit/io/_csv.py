@@ -214,8 +214,8 @@ def read_csv(path, *, check_units: bool = True) -> Samples:
     # computed on the host and put on the device: JAX would compile (or load from its disk
     # cache) a program for each operation and shape of a table read
     return Samples(
-        jax.device_put(_dirs(rad[0], rad[1])),
-        jax.device_put(_dirs(rad[2], rad[3])),
+        jax.device_put(host_dirs(rad[0], rad[1])),
+        jax.device_put(host_dirs(rad[2], rad[3])),
         jax.device_put(values),
         weight,
         channels=channels,
@@ -223,7 +223,7 @@ def read_csv(path, *, check_units: bool = True) -> Samples:
     )
 
 
-def _dirs(theta: np.ndarray, phi: np.ndarray) -> np.ndarray:
+def host_dirs(theta: np.ndarray, phi: np.ndarray) -> np.ndarray:
     """Unit vectors ``(N, 3)`` at polar angles ``theta`` and azimuths ``phi`` (radians; the
     inverse of :func:`_angles_deg`)."""
     st = np.sin(theta)

@@ -13,7 +13,7 @@ from __future__ import annotations
 import logging
 import os
 
-import jax.numpy as jnp
+import jax
 import numpy as np
 
 from .._atomic import atomic_open
@@ -196,13 +196,14 @@ def load_merl(
         source=os.fspath(path), format="merl", n_dropped=n_invalid + n_below, notes=notes
     )
     log.info("%s: dropped %d invalid and %d below-horizon cells", path, n_invalid, n_below)
-    values = jnp.asarray(flat[:, keep].T)
+    # host arrays put on the device (jnp.asarray compiles a staging program per shape)
+    values = jax.device_put(flat[:, keep].T)
     weight = None
     if weights == "solid-angle":
         omega = cell_solid_angle(keep)
-        weight = jnp.asarray(np.sqrt(omega / omega.mean()))
+        weight = jax.device_put(np.sqrt(omega / omega.mean()))
     return Samples(
-        jnp.asarray(wi), jnp.asarray(wo), values, weight, channels=("r", "g", "b"), meta=meta
+        jax.device_put(wi), jax.device_put(wo), values, weight, channels=("r", "g", "b"), meta=meta
     )
 
 

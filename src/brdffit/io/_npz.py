@@ -15,7 +15,7 @@ import io
 import json
 import os
 
-import jax.numpy as jnp
+import jax
 import numpy as np
 
 from .._atomic import atomic_open
@@ -127,11 +127,12 @@ def read_npz(path) -> Samples:
                 raise FormatError(path, f"member {name!r} holds NaN or infinity", offset=where)
             arrays[name] = arr
     try:
+        # put on the device (jnp.asarray compiles a staging program per shape)
         return Samples(
-            jnp.asarray(arrays["wi"]),
-            jnp.asarray(arrays["wo"]),
-            jnp.asarray(arrays["values"]),
-            None if "weight" not in arrays else jnp.asarray(arrays["weight"]),
+            jax.device_put(arrays["wi"]),
+            jax.device_put(arrays["wo"]),
+            jax.device_put(arrays["values"]),
+            None if "weight" not in arrays else jax.device_put(arrays["weight"]),
             channels=channels,
             meta=meta,
         )

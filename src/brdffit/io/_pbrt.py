@@ -17,12 +17,12 @@ import logging
 import os
 import re
 
-import jax.numpy as jnp
+import jax
 import numpy as np
 
-from .._frame import spherical_to_dir
 from .._materials import reflectance_to_srgb
 from .._samples import SampleMeta, Samples
+from ._csv import host_dirs
 from ._errors import FormatError
 
 log = logging.getLogger("brdffit.io")
@@ -74,7 +74,7 @@ def spectral_to_rgb(samples: Samples) -> Samples:
         ) from None
     rgb = reflectance_to_srgb(wls, np.asarray(samples.values))
     n_negative = int(np.sum(np.any(rgb < 0, axis=1)))
-    out = samples.with_values(jnp.asarray(rgb), channels=("r", "g", "b"))
+    out = samples.with_values(jax.device_put(rgb), channels=("r", "g", "b"))
     return out.with_meta(n_negative=n_negative)
 
 
@@ -145,8 +145,9 @@ def read_pbrt_brdf(path, *, channels: str = "rgb") -> Samples:
         )
     theta = np.minimum(theta, np.pi / 2)
     spectra = data[:, 4:]
-    wi = spherical_to_dir(theta[:, 0], data[:, 1])
-    wo = spherical_to_dir(theta[:, 1], data[:, 3])
+    # on the host, then put on the device (JAX would compile a program per operation)
+    wi = jax.device_put(host_dirs(theta[:, 0], data[:, 1]))
+    wo = jax.device_put(host_dirs(theta[:, 1], data[:, 3]))
     notes = (("wavelengths_nm", " ".join(repr(float(w)) for w in wls)),)
     if channels == "spectral":
         values, names = spectra, tuple(float(w) for w in wls)
@@ -156,7 +157,7 @@ def read_pbrt_brdf(path, *, channels: str = "rgb") -> Samples:
     if n_negative:
         log.info("%s: kept %d samples with negative values (counted in meta)", path, n_negative)
     meta = SampleMeta(source=path, format="pbrt-brdf", n_negative=n_negative, notes=notes)
-    return Samples(wi, wo, jnp.asarray(values), channels=names, meta=meta)
+    return Samples(wi, wo, jax.device_put(values), channels=names, meta=meta)
 
 
 __all__ = ["read_pbrt_brdf", "spectral_to_rgb"]
