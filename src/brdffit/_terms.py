@@ -27,7 +27,7 @@ import math
 
 import jax.numpy as jnp
 from jax import Array
-from jax.scipy.special import erf, erfc
+from jax.lax import erf, erfc  # jax.scipy.special wraps these; its import costs 50 ms
 from jax.typing import ArrayLike
 from jaxtyping import Float
 
