@@ -164,6 +164,39 @@ def test_reading_a_table_does_not_import_the_renderer(tmp_path):
     assert out == {"n": len(w), "loaded": []}
 
 
+def test_reading_a_table_and_building_a_scene_compile_nothing(tmp_path):
+    """Host data go to the device with device_put and a reader's angles become directions
+    in NumPy: outside jit, jnp.asarray and every jnp operation compile a program per
+    shape, which a fresh process would load from the disk cache one by one. The
+    directions read back are the ones written."""
+    path = tmp_path / "t.csv"
+    w, _ = hemisphere_grid(4, 4)
+    bf.save(bf.Samples(w, w[::-1], np.full((len(w), 3), 0.1)), path)
+    out = _fresh(f"""
+        import json, logging
+        import jax
+        import numpy as np
+        jax.config.update("jax_log_compiles", True)
+        compiled = []
+        class Count(logging.Handler):
+            def emit(self, record):
+                if record.getMessage().startswith("Compiling"):
+                    compiled.append(record.getMessage()[:40])
+        for name in ("jax._src.dispatch", "jax._src.interpreters.pxla"):
+            logging.getLogger(name).addHandler(Count())
+            logging.getLogger(name).setLevel(logging.WARNING)
+        import brdffit as bf
+        s = bf.load({str(path)!r})
+        bf.default_scene()
+        bf.uv_sphere(8)
+        print(json.dumps({{"compiled": compiled, "wi": np.asarray(s.wi).tolist(),
+                          "types": [type(s.wi).__name__, type(s.values).__name__]}}))
+        """)  # fmt: skip
+    assert out["compiled"] == []
+    assert out["types"] == ["ArrayImpl", "ArrayImpl"]
+    np.testing.assert_allclose(out["wi"], w, atol=1e-6)  # float32 in the fresh process
+
+
 def test_the_clis_xla_flags_are_ones_this_jaxlib_accepts():
     """XLA aborts a process on a flag it does not know: the CLI's default flags name the
     older loop emitters only on a jaxlib that has them, and a fresh process run with

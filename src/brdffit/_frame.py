@@ -13,7 +13,9 @@ against each other and the result has their broadcast shape ``*batch``.
 
 from __future__ import annotations
 
+import jax
 import jax.numpy as jnp
+import numpy as np
 from jax import Array
 from jax.typing import ArrayLike
 from jaxtyping import Float
@@ -44,10 +46,16 @@ def dot(
 def spherical_to_dir(
     theta: Float[ArrayLike, "*#batch"], phi: Float[ArrayLike, "*#batch"]
 ) -> Float[Array, "*batch 3"]:
-    """Unit vector at polar angle ``theta`` and azimuth ``phi`` (radians), shape ``(..., 3)``."""
-    theta, phi = jnp.asarray(theta), jnp.asarray(phi)
-    st = jnp.sin(theta)
-    return jnp.stack([st * jnp.cos(phi), st * jnp.sin(phi), jnp.cos(theta)], axis=-1)
+    """Unit vector at polar angle ``theta`` and azimuth ``phi`` (radians), shape ``(..., 3)``.
+
+    NumPy angles (a reader's, say) are converted on the host and the result put on the
+    device: JAX outside ``jit`` would compile a program for each operation and shape.
+    """
+    xp = np if isinstance(theta, np.ndarray) and isinstance(phi, np.ndarray) else jnp
+    theta, phi = xp.asarray(theta), xp.asarray(phi)
+    st = xp.sin(theta)
+    w = xp.stack([st * xp.cos(phi), st * xp.sin(phi), xp.cos(theta)], axis=-1)
+    return jax.device_put(w) if xp is np else w
 
 
 def dir_to_spherical(

@@ -103,9 +103,9 @@ class Samples(eqx.Module):
     ) -> Samples:
         """Build from spherical angles (radians, or degrees with ``degrees=True``)."""
         conv = np.deg2rad if degrees else np.asarray
-        ti, pi_, to, po = (
-            jnp.asarray(conv(np.asarray(a, np.float64))) for a in (theta_i, phi_i, theta_o, phi_o)
-        )
+        # NumPy angles: spherical_to_dir computes on the host (no program per operation)
+        angles = (theta_i, phi_i, theta_o, phi_o)
+        ti, pi_, to, po = (conv(np.asarray(a, np.float64)) for a in angles)
         values = jnp.asarray(values)
         if values.ndim == 1:
             values = values[:, None]

@@ -30,6 +30,7 @@ import jax
 import numpy as np
 
 from .._atomic import atomic_open
+from .._frame import spherical_to_dir
 from .._samples import SampleMeta, Samples
 from ._errors import FormatError
 
@@ -211,23 +212,15 @@ def read_csv(path, *, check_units: bool = True) -> Samples:
     if n_negative:
         log.info("%s: kept %d samples with negative values (counted in meta)", path, n_negative)
     rad = np.deg2rad(np.stack([col[a] for a in ANGLES]))
-    # computed on the host and put on the device: JAX would compile (or load from its disk
-    # cache) a program for each operation and shape of a table read
+    # host arrays to the device with device_put: jnp.asarray compiles a staging program
     return Samples(
-        jax.device_put(host_dirs(rad[0], rad[1])),
-        jax.device_put(host_dirs(rad[2], rad[3])),
+        spherical_to_dir(rad[0], rad[1]),
+        spherical_to_dir(rad[2], rad[3]),
         jax.device_put(values),
         weight,
         channels=channels,
         meta=SampleMeta(source=path, format="csv", n_negative=n_negative),
     )
-
-
-def host_dirs(theta: np.ndarray, phi: np.ndarray) -> np.ndarray:
-    """Unit vectors ``(N, 3)`` at polar angles ``theta`` and azimuths ``phi`` (radians; the
-    inverse of :func:`_angles_deg`)."""
-    st = np.sin(theta)
-    return np.stack([st * np.cos(phi), st * np.sin(phi), np.cos(theta)], axis=-1)
 
 
 def _angles_deg(w: np.ndarray) -> tuple[np.ndarray, np.ndarray]:

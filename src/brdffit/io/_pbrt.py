@@ -20,9 +20,9 @@ import re
 import jax
 import numpy as np
 
+from .._frame import spherical_to_dir
 from .._materials import reflectance_to_srgb
 from .._samples import SampleMeta, Samples
-from ._csv import host_dirs
 from ._errors import FormatError
 
 log = logging.getLogger("brdffit.io")
@@ -145,9 +145,8 @@ def read_pbrt_brdf(path, *, channels: str = "rgb") -> Samples:
         )
     theta = np.minimum(theta, np.pi / 2)
     spectra = data[:, 4:]
-    # on the host, then put on the device (JAX would compile a program per operation)
-    wi = jax.device_put(host_dirs(theta[:, 0], data[:, 1]))
-    wo = jax.device_put(host_dirs(theta[:, 1], data[:, 3]))
+    wi = spherical_to_dir(theta[:, 0], data[:, 1])
+    wo = spherical_to_dir(theta[:, 1], data[:, 3])
     notes = (("wavelengths_nm", " ".join(repr(float(w)) for w in wls)),)
     if channels == "spectral":
         values, names = spectra, tuple(float(w) for w in wls)

@@ -98,13 +98,10 @@ class OrthographicCamera(_Camera):
         if not (np.isfinite(half_width) and half_width > 0):
             raise ValueError(f"`OrthographicCamera(half_width)` must be > 0, got {half_width!r}.")
         eye, right, up_, fwd = _basis(eye, target, up, "OrthographicCamera")
-        # converted on the host and put on the device: jnp.asarray compiles a staging
-        # program per shape and dtype (loaded from the disk cache in every process)
-        dtype = jnp.result_type(float)
-        self.eye, self.right, self.up, self.forward = (
-            jax.device_put(np.asarray(a, dtype)) for a in (eye, right, up_, fwd)
-        )
-        self.half_width = jax.device_put(np.asarray(half_width, dtype))
+        # host float64 data to the device in JAX's default float, with device_put:
+        # jnp.asarray compiles a staging program per shape (loaded in every process)
+        self.eye, self.right, self.up, self.forward = jax.device_put((eye, right, up_, fwd))
+        self.half_width = jax.device_put(np.asarray(half_width, np.float64))
 
     def project(
         self, p: Float[ArrayLike, "*batch 3"], size: int

@@ -36,13 +36,7 @@ def _power(api: str, name: str, value) -> Array:
         raise ValueError(
             f"`{api}({name})` must be a finite scalar or (C,) vector >= 0, got {value!r}."
         )
-    return _device(arr)
-
-
-def _device(arr: np.ndarray) -> Array:
-    """``arr`` on the device in JAX's default float (jnp.asarray would compile a staging
-    program per shape, loaded from the disk cache in every process)."""
-    return jax.device_put(np.asarray(arr, jnp.result_type(float)))
+    return jax.device_put(arr)  # in JAX's default float; jnp.asarray compiles a program
 
 
 def _vec3(api: str, name: str, value) -> np.ndarray:
@@ -63,7 +57,7 @@ class DirectionalLight(eqx.Module):
         norm = np.linalg.norm(d)
         if not norm > 0:
             raise ValueError(f"`DirectionalLight(direction)` must be non-zero, got {d.tolist()}.")
-        self.direction = _device(d / norm)
+        self.direction = jax.device_put(d / norm)
         self.irradiance = _power("DirectionalLight", "irradiance", irradiance)
 
     def incident(
@@ -86,7 +80,7 @@ class PointLight(eqx.Module):
     intensity: Float[Array, "*channels"]
 
     def __init__(self, position=(2.0, 2.0, 4.0), intensity=1.0):
-        self.position = _device(_vec3("PointLight", "position", position))
+        self.position = jax.device_put(_vec3("PointLight", "position", position))
         self.intensity = _power("PointLight", "intensity", intensity)
 
     def incident(
