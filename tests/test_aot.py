@@ -1,4 +1,4 @@
-"""brdffit._aot: exports on disk match plain jit, hit across processes, never go stale."""
+"""brdffit._aot: executables on disk match plain jit, hit across processes, never go stale."""
 
 import os
 import subprocess
@@ -58,11 +58,6 @@ def assert_same(out, ref):
     for leaf, want in zip(jax.tree.leaves(out), jax.tree.leaves(ref), strict=True):
         assert not np.any(np.isnan(leaf))
         np.testing.assert_array_equal(leaf, want)
-
-
-def test_export_serialisation_is_installed():
-    """jax.export serialises through flatbuffers; without it every call falls back."""
-    import flatbuffers  # noqa: F401
 
 
 def test_same_results_as_plain_jit(cache):
@@ -140,14 +135,14 @@ def test_cached_compile_off_compiles_plainly(cache, monkeypatch):
 
 
 @pytest.mark.parametrize("damage", ["garbage", "truncated", "flipped", "empty"])
-def test_a_corrupt_file_is_exported_again(cache, damage):
+def test_a_corrupt_file_is_compiled_again(cache, damage):
     ref = make_fn()(*args())
     _aot.cached_call("test.lobe", (), make_fn(), *args())
     (name,) = files(cache)
     path = cache / name
     raw = path.read_bytes()
     bad = {
-        "garbage": b"not an export",
+        "garbage": b"not an executable",
         "truncated": raw[: len(raw) // 2],
         "flipped": raw[:-10] + bytes(b ^ 0xFF for b in raw[-10:]),
         "empty": b"",
@@ -169,7 +164,7 @@ def test_an_entry_for_another_key_is_not_served(cache):
     (first,) = files(cache)
     _aot.cached_call("test.lobe", ("b",), make_fn(), *args(kind="rational"))
     second = next(f for f in files(cache) if f != first)
-    os.replace(cache / second, cache / first)  # first's name now holds the rational export
+    os.replace(cache / second, cache / first)  # first's name now holds the rational program
     _aot.forget()
     out = _aot.cached_call("test.lobe", ("a",), make_fn(), *args())
     assert _aot.STATS["miss"] == 3
@@ -220,11 +215,11 @@ def test_under_a_transformation_fn_is_called(cache):
     assert files(cache) == []
 
 
-def test_lapack_custom_calls_are_exported(cache):
-    """lineax's QR solve calls LAPACK's ormqr, which export refuses by default.
+def test_lapack_custom_calls_are_stored(cache):
+    """lineax's QR solve calls LAPACK (geqrf, ormqr) from the compiled program.
 
     ``throw=False``: with ``throw=True`` lineax checks the result with a host callback,
-    which no export can hold (the call then falls back, as the next test shows).
+    which no stored program can hold (the call then falls back, as a test below shows).
     """
     import lineax as lx
 
@@ -239,8 +234,44 @@ def test_lapack_custom_calls_are_exported(cache):
     _aot.forget()
     again = _aot.cached_call("test.qr", (), solve, a, b)
     assert _aot.STATS == {"miss": 1, "hit": 1}
-    np.testing.assert_allclose(out, ref, rtol=1e-14)  # the same program, recompiled
+    np.testing.assert_allclose(out, ref, rtol=1e-14)  # the same program, compiled again
     np.testing.assert_array_equal(again, out)
+
+
+def test_a_fresh_process_runs_a_stored_lapack_program(cache):
+    """A loaded executable is not lowered, and lowering is where JAX loads LAPACK's
+    functions: without the loader's initialisation the second process crashes."""
+    script = textwrap.dedent(
+        """
+        import sys
+        import jax
+        jax.config.update("jax_enable_x64", True)
+        import numpy as np
+        from brdffit import _aot
+
+        @jax.jit
+        def factor(a):
+            return jax.numpy.linalg.cholesky(a)
+
+        out = _aot.cached_call("test.chol", (), factor, np.array([[4.0, 2.0], [2.0, 5.0]]))
+        print(dict(_aot.STATS), np.asarray(out).tolist(), "scipy" in sys.modules)
+        """
+    )
+    script_path = cache.parent / "chol_script.py"  # a file: code from -c is not stored
+    script_path.write_text(script)
+    lines = []
+    for _ in range(2):
+        run = subprocess.run(
+            [sys.executable, str(script_path)],
+            capture_output=True,
+            text=True,
+            env={**os.environ, "BRDFFIT_CACHE_DIR": str(cache.parent)},
+        )
+        assert run.returncode == 0, run.stderr[-2000:]
+        lines.append(run.stdout.strip())
+    factor = "[[2.0, 0.0], [1.0, 2.0]]"  # by hand: 2^2 = 4, 2 x 1 = 2, 1 + 2^2 = 5
+    assert lines[0].startswith("{'miss': 1} " + factor)
+    assert lines[1].startswith("{'hit': 1} " + factor)
 
 
 def test_a_host_callback_falls_back(cache):
@@ -287,9 +318,9 @@ def test_an_edited_source_file_is_a_new_key(cache, tmp_path, monkeypatch):
 
 
 # flat and gouraud go through the same helper and rasterizer as phong; each mode here
-# costs two compilations of the shader (the export's and the plain one).
+# costs two compilations of the shader (the stored one and the plain one).
 @pytest.mark.parametrize("shading", ["phong", "exact"])
-def test_renders_through_the_export_are_identical(cache, monkeypatch, shading):
+def test_renders_through_the_disk_cache_are_identical(cache, monkeypatch, shading):
     model = bf.CookTorrance(kd=0.1, ks=0.8, m=0.2, eta=1.6)
     ref = np.asarray(bf.render(model, shading, "uv-sphere", tessellation=8, size=24))
     assert _aot.STATS["miss"] == 1
@@ -306,7 +337,7 @@ def test_renders_through_the_export_are_identical(cache, monkeypatch, shading):
 
 @pytest.mark.parametrize("x64", [True, False])
 def test_a_second_process_hits(cache, x64):
-    """A real fresh process finds the export the first wrote, and computes the same image.
+    """A real fresh process finds the executable the first wrote, and computes the same image.
     Without x64 (the CLI's setting) the parameters are float64 numpy arrays, as a fit's JSON
     gives them, and JAX traces them as float32: that too is a hit."""
     script = textwrap.dedent(

@@ -13,7 +13,14 @@ import pytest
 
 import brdffit
 import data_synth
-from brdffit.fit._solver import DAMPING_FLOOR, FTOL, MAX_STEP, XTOL, NormalDescent
+from brdffit.fit._solver import (
+    DAMPING_FLOOR,
+    FTOL,
+    MAX_STEP,
+    XTOL,
+    NormalDescent,
+    cholesky_solve,
+)
 
 
 def _queried(jac, residual, y=None, rtol=1e-8, atol=1e-10):
@@ -34,6 +41,28 @@ def _augmented(jac, r, step_size):
     a = np.vstack([jac, np.sqrt(1.0 / step_size) * np.diag(np.sqrt(d2))])
     delta = np.linalg.lstsq(a, np.concatenate([r, np.zeros(p)]), rcond=None)[0]
     return delta * min(1.0, MAX_STEP / np.abs(delta).max())
+
+
+@pytest.mark.parametrize("dtype", [np.float32, np.float64])
+@pytest.mark.parametrize("p", [1, 2, 7, 14])
+def test_cholesky_solve_against_numpy(p, dtype):
+    """The written-out p x p solve (no LAPACK in the program) against numpy's LU solve."""
+    rng = np.random.default_rng(p)
+    a = rng.normal(size=(p + 4, p))
+    matrix, vector = a.T @ a, rng.normal(size=p)
+    want = np.linalg.solve(matrix, vector)
+    got = cholesky_solve(jnp.asarray(matrix, dtype), jnp.asarray(vector, dtype))
+    assert got.dtype == dtype
+    tol = 1e-12 if dtype == np.float64 else 2e-4
+    np.testing.assert_allclose(
+        got, want, rtol=0, atol=tol * np.abs(want).max() * np.linalg.cond(matrix) ** 0.5
+    )
+
+
+def test_cholesky_solve_of_an_indefinite_matrix_is_nan():
+    """As LAPACK's factor: NaN, which the descent turns into a zero step."""
+    got = cholesky_solve(jnp.asarray([[1.0, 2.0], [2.0, 1.0]]), jnp.ones(2))
+    assert np.all(np.isnan(got))
 
 
 @pytest.mark.parametrize("step_size", [1e-3, 0.37, 1.0, 1e6])

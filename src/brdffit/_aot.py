@@ -1,33 +1,38 @@
-"""Ahead-of-time exports on disk, so that a fresh process skips Python tracing and lowering.
+"""Compiled programs on disk, so that a fresh process skips tracing, lowering and compiling.
 
-:func:`cached_call` runs a jitted function through a :mod:`jax.export` serialisation
-(StableHLO) kept on disk (:func:`cached_compile` returns it compiled, for callers that
-time the compilation). The first process to call it with a given key traces and
-lowers the function once, serialises the export and writes it atomically; every later
-process deserialises it and calls it, so the only work left is the XLA compilation,
-which JAX's persistent compilation cache then answers.
+:func:`cached_call` runs a jitted function through an XLA executable kept on disk
+(:func:`cached_compile` returns it, for callers that time the loading). The first
+process to call it with a given key traces, lowers and compiles the function once,
+serialises the executable (:mod:`jax.experimental.serialize_executable`) and writes
+it atomically; every later process deserialises it and runs it. Loading an executable
+is what JAX's persistent compilation cache does on a hit; this path also skips the
+tracing and the lowering of the program that such a hit still needs.
 
 Where the files go: ``$BRDFFIT_CACHE_DIR/aot``, or ``aot`` inside JAX's
 ``jax_compilation_cache_dir`` when that is set (the CLI sets it). With neither, or
 with ``BRDFFIT_CACHE_DIR=off``, :func:`cached_call` is the plain jitted call.
 
-The key of an export holds everything that can change the traced program:
+The key of an executable holds everything that can change the program:
 
 - the caller's ``name`` and ``key`` (its static configuration and code version);
 - a content hash of the Python source of the top-level package of ``fn`` and of
   every pytree node type in the arguments (:func:`fingerprint`), so that an edited
-  source file is never served a stale export (code without a source file, such as
-  ``python -c``, is not exported at all);
+  source file is never served a stale program (code without a source file, such as
+  ``python -c``, is not stored at all);
 - the jax and jaxlib versions, the default backend and the config flags that change
   tracing (x64, promotion rules, matmul precision, PRNG);
+- what the compiled code depends on: ``XLA_FLAGS``, the backend's platform version,
+  the machine and, on Linux, the CPU's feature flags (XLA compiles for the host CPU);
 - the argument pytree structure (with qualified node type names and static fields),
   the shape, traced dtype and weak type of every array leaf, and the value of every non-array
   leaf (which, as in ``eqx.filter_jit``, is static).
 
-A file stores its full key beside a checksum of the export; an entry whose key text
-or checksum does not match is ignored and rewritten. Any failure on the way (no
-cache folder, an unserialisable output pytree, a disk error, a corrupt file, a call
-under a JAX transformation) falls back to calling ``fn`` itself.
+A file stores its full key beside a checksum of the executable; an entry whose key
+text or checksum does not match is ignored and rewritten. Any failure on the way (no
+cache folder, an unserialisable output pytree, a host callback, a disk error, a
+corrupt file, a call under a JAX transformation) falls back to calling ``fn`` itself.
+A file is read with :mod:`pickle`, as JAX's own executable serialisation is: the cache
+folder must be writable only by its user, like JAX's persistent cache.
 
 This module imports nothing from brdffit, so any layer may use it.
 """
@@ -40,6 +45,8 @@ import hashlib
 import importlib.util
 import logging
 import os
+import pickle
+import platform
 import re
 import struct
 import sys
@@ -49,21 +56,22 @@ from typing import Any
 
 import jax
 import numpy as np
+from jax.experimental import serialize_executable
 
 __all__ = ["cached_call", "cached_compile", "cache_dir", "fingerprint", "forget", "STATS"]
 
 _log = logging.getLogger(__name__)
 
 #: File layout version; bump it when the layout below changes.
-_MAGIC = b"brdffit-aot 1\n"
+_MAGIC = b"brdffit-aot 2\n"
 
-#: Counts of what :func:`cached_call` did in this process: ``"hit"`` (an export
-#: loaded from disk), ``"miss"`` (exported and written), ``"memo"`` (already loaded in
+#: Counts of what :func:`cached_call` did in this process: ``"hit"`` (an executable
+#: loaded from disk), ``"miss"`` (compiled and written), ``"memo"`` (already loaded in
 #: this process), ``"plain"`` (no cache folder, or called under a transformation) and
 #: ``"fallback"`` (the disk path failed; ``fn`` ran instead).
 STATS: collections.Counter = collections.Counter()
 
-#: digest -> jitted callable of the loaded export, or None where the disk path failed.
+#: digest -> the loaded executable (a ``jax.stages.Compiled``), or None where the disk path failed.
 _MEMO: dict[str, Callable | None] = {}
 _FINGERPRINTS: dict[str, str] = {}
 
@@ -147,7 +155,7 @@ def forget() -> None:
 
 
 def cached_call(name: str, key: Any, fn: Callable, *args):
-    """``fn(*args)``, through an export on disk of ``fn`` traced at these arguments.
+    """``fn(*args)``, through an executable on disk of ``fn`` compiled for these arguments.
 
     Args:
         name: what the function is, for the file name (letters, digits, ``._-``).
@@ -157,17 +165,17 @@ def cached_call(name: str, key: Any, fn: Callable, *args):
             own nor that of an argument's type (such as ``"optimistix"``). Its ``repr``
             must name its value exactly.
         fn: a jitted function (``jax.jit`` or ``eqx.filter_jit``); it is what runs when
-            the disk path is off or fails, and what is exported otherwise.
-        *args: pytrees; array leaves (jax or numpy arrays and scalars) are the exported
+            the disk path is off or fails, and what is compiled otherwise.
+        *args: pytrees; array leaves (jax or numpy arrays and scalars) are the compiled
             function's inputs, every other leaf is static and part of the key.
 
     Returns:
         What ``fn(*args)`` returns. The outputs must be arrays in tuples, lists or
-        dicts for the export to serialise; other outputs fall back to ``fn``. Outputs
-        of the export are not weakly typed.
+        dicts for the executable's output structure to serialise; other outputs fall
+        back to ``fn``.
 
     Under a JAX transformation (``grad``, ``vmap``, an outer ``jit``) the arguments are
-    tracers, and ``fn`` is called directly. The exported function has no derivative
+    tracers, and ``fn`` is called directly. The stored program has no derivative
     rule of its own: differentiate ``fn``, not this call.
     """
     leaves, treedef = jax.tree_util.tree_flatten(args)
@@ -186,28 +194,19 @@ def cached_call(name: str, key: Any, fn: Callable, *args):
 
 
 def cached_compile(name: str, key: Any, fn: Callable, *args) -> Callable:
-    """``fn`` compiled for arguments like ``args``, through an export on disk.
+    """``fn`` compiled for arguments like ``args``, through an executable on disk.
 
     ``name``, ``key`` and ``args`` are as in :func:`cached_call`; ``fn`` may be any
     jittable function of ``args``. Returns ``program`` with ``program(*a) == fn(*a)``
     for every ``a`` of the same pytree structure, shapes, dtypes and static leaves as
-    ``args`` (it does not check them). The compilation happens here (against JAX's
-    persistent cache when that is on), so that a caller can time it; when the disk
-    path is off or fails, ``program`` is ``fn`` jitted and compiled the plain way.
+    ``args`` (it does not check them). The loading or compilation happens here, so that
+    a caller can time it; when the disk path is off or fails, ``program`` is ``fn``
+    jitted and compiled the plain way (against JAX's persistent cache when that is on).
     """
     leaves, treedef = jax.tree_util.tree_flatten(args)
     dynamic = [_is_array(x) for x in leaves]
     inputs = [x for x, d in zip(leaves, dynamic, strict=True) if d]
-    call, _, _ = _resolve(name, key, fn, leaves, treedef)
-    if call is not None:
-        try:
-            compiled = call.lower(*inputs).compile()
-        except Exception as err:
-            _log.info("aot %s: compile failed (%s: %s); plain", name, type(err).__name__, err)
-            STATS["fallback"] += 1
-            compiled = None
-    else:
-        compiled = None
+    compiled, _, _ = _resolve(name, key, fn, leaves, treedef)
     if compiled is None:
         compiled = jax.jit(_flat(fn, treedef, leaves, dynamic)).lower(*inputs).compile()
 
@@ -219,7 +218,7 @@ def cached_compile(name: str, key: Any, fn: Callable, *args) -> Callable:
 
 
 def _resolve(name, key, fn, leaves, treedef):
-    """``(call, dynamic, digest)``: the jitted export for these arguments, or None."""
+    """``(call, dynamic, digest)``: the executable for these arguments, or None."""
     dynamic = [_is_array(x) for x in leaves]
     folder = cache_dir()
     if folder is None:
@@ -237,11 +236,11 @@ def _resolve(name, key, fn, leaves, treedef):
         return _MEMO[digest], dynamic, digest
     inputs = [x for x, d in zip(leaves, dynamic, strict=True) if d]
     safe = re.sub(r"[^A-Za-z0-9._-]", "_", name)
-    path = os.path.join(folder, f"{safe}-{digest[:32]}.jaxexport")
+    path = os.path.join(folder, f"{safe}-{digest[:32]}.xla")
     try:
-        call = _load(path, text, inputs, safe)
+        call = _load(path, text, inputs)
         if call is None:
-            call = _export(path, text, fn, treedef, leaves, dynamic, safe)
+            call = _compile(path, text, fn, treedef, leaves, dynamic, safe)
             STATS["miss"] += 1
         else:
             STATS["hit"] += 1
@@ -305,20 +304,29 @@ def _key_text(name, key, fn, treedef, leaves, dynamic) -> str:
         raise _Unkeyable(str(err)) from None
     flags = ",".join(f"{f}={getattr(jax.config, f)!r}" for f in _FLAGS)
     env = f"jax {jax.__version__} jaxlib {jax.lib.__version__} {jax.default_backend()} {flags}"
+    env += "\n" + _host()
     fn_name = f"{getattr(target, '__module__', '?')}.{getattr(target, '__qualname__', '?')}"
     return "\n".join([name, key_text, fn_name, code, env, structure, ";".join(parts)])
 
 
-def _jitted(exported, safe: str) -> Callable:
-    def run(*inputs):
-        return exported.call(*inputs)
+def _host() -> str:
+    """What compiled code depends on beyond JAX: XLA's flags, the backend and the CPU."""
+    client = jax.devices()[0].client
+    cpu = ""
+    with contextlib.suppress(OSError):
+        with open("/proc/cpuinfo") as fh:  # Linux: the feature flags XLA compiles for
+            cpu = next((line for line in fh if line.startswith("flags")), "").strip()
+    return "\n".join(
+        [
+            f"XLA_FLAGS={os.environ.get('XLA_FLAGS', '')}",
+            f"{client.platform} {client.platform_version}",
+            f"{platform.machine()} {platform.processor()} {cpu}",
+        ]
+    )
 
-    run.__name__ = run.__qualname__ = "aot_" + safe.replace(".", "_").replace("-", "_")
-    return jax.jit(run)
 
-
-def _load(path: str, text: str, inputs: list, safe: str) -> Callable | None:
-    """The jitted export stored at ``path`` for key ``text``; None if absent or not it."""
+def _load(path: str, text: str, inputs: list):
+    """The executable stored at ``path`` for key ``text``; None if absent or not it."""
     try:
         with open(path, "rb") as fh:
             raw = fh.read()
@@ -326,17 +334,30 @@ def _load(path: str, text: str, inputs: list, safe: str) -> Callable | None:
         return None
     blob = _unpack(raw, text)
     if blob is None:
-        _log.info("aot: %s is corrupt or for another key; exporting again", path)
+        _log.info("aot: %s is corrupt or for another key; compiling again", path)
         return None
-    exported = jax.export.deserialize(bytearray(blob))
-    avals = exported.in_avals
+    payload, in_tree, out_tree, lapack = pickle.loads(blob)
+    if lapack:
+        _initialise_lapack()
+    compiled = serialize_executable.deserialize_and_load(payload, in_tree, out_tree)
+    avals = jax.tree_util.tree_leaves(compiled.args_info)
     if len(avals) != len(inputs) or any(
         tuple(a.shape) != np.shape(x) or a.dtype != _traced_dtype(x)
         for a, x in zip(avals, inputs, strict=True)
     ):
-        _log.info("aot: %s takes other inputs; exporting again", path)
+        _log.info("aot: %s takes other inputs; compiling again", path)
         return None
-    return _jitted(exported, safe)
+    return compiled
+
+
+def _initialise_lapack() -> None:
+    """Load LAPACK's functions, which a stored program's LAPACK calls run.
+
+    JAX does this when it lowers a program that calls LAPACK; a deserialised executable
+    is not lowered, and without it its first LAPACK call crashes the process.
+    Lowering a 1 x 1 Cholesky factorisation is the public way to have it done.
+    """
+    jax.jit(jax.numpy.linalg.cholesky).lower(jax.ShapeDtypeStruct((1, 1), np.float32))
 
 
 def _flat(fn, treedef, leaves, dynamic) -> Callable:
@@ -353,32 +374,22 @@ def _flat(fn, treedef, leaves, dynamic) -> Callable:
     return flat
 
 
-def _export(path, text, fn, treedef, leaves, dynamic, safe) -> Callable:
-    """Trace and lower ``fn`` at these arguments, write the export, return it jitted."""
+def _compile(path, text, fn, treedef, leaves, dynamic, safe):
+    """Compile ``fn`` at these arguments, write the executable, return it."""
     flat = _flat(fn, treedef, leaves, dynamic)
     flat.__name__ = flat.__qualname__ = safe.replace(".", "_").replace("-", "_")
     inputs = [x for x, d in zip(leaves, dynamic, strict=True) if d]
-    jitted, checks = jax.jit(flat), []
-    while True:
-        try:
-            exported = jax.export.export(jitted, disabled_checks=checks)(*inputs)
-            break
-        except ValueError as err:
-            # A custom call target without a cross-version guarantee (LAPACK's ormqr,
-            # say) is refused by default. An export here is only ever read by the
-            # same jax and jaxlib (they are in the key), so allow the targets named.
-            named = set(re.findall(r"custom_call @([\w.$-]+)", str(err)))
-            new = sorted(named - {c.is_custom_call() for c in checks})
-            if "no compatibility guarantees" not in str(err) or not new:
-                raise
-            checks += [jax.export.DisabledSafetyCheck.custom_call(t) for t in new]
-    blob = bytes(exported.serialize())
-    # Run what the next process will load, so that the compilation cache entry written
-    # now is the one it looks up.
-    exported = jax.export.deserialize(bytearray(blob))
+    compiled = jax.jit(flat).lower(*inputs).compile()
+    hlo = compiled.as_text()
+    if re.search(r'custom_call_target="[^"]*python[^"]*callback', hlo):
+        # a host callback calls into this process's Python objects
+        raise ValueError("the program calls back to Python")
+    lapack = 'custom_call_target="lapack_' in hlo
+    payload, in_tree, out_tree = serialize_executable.serialize(compiled)
+    blob = pickle.dumps((payload, in_tree, out_tree, lapack), protocol=pickle.HIGHEST_PROTOCOL)
     os.makedirs(os.path.dirname(path), exist_ok=True)
     _write_atomic(path, _pack(text, blob))
-    return _jitted(exported, safe)
+    return compiled
 
 
 def _pack(text: str, blob: bytes) -> bytes:

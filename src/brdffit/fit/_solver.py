@@ -88,9 +88,28 @@ TRUST_REGION = {"high_cutoff": 0.5, "high_constant": 100.0, "low_constant": 0.1}
 
 
 def cholesky_solve(matrix: Array, vector: Array) -> Array:
-    """``matrix^-1 vector`` for a symmetric positive definite ``matrix``; NaN if it is not."""
-    factor = jnp.linalg.cholesky(matrix)
-    return jax.scipy.linalg.cho_solve((factor, True), vector)
+    """``matrix^-1 vector`` for a symmetric positive definite ``matrix``; NaN if it is not.
+
+    The Cholesky factor by columns and the two triangular solves, written out over the
+    static size ``p`` (a fit has a few parameters): a program without LAPACK calls loads
+    from the disk cache without initialising LAPACK, which imports SciPy.
+    """
+    p = matrix.shape[-1]
+    rows = jnp.arange(p)
+    cols = []  # column j of the lower factor L, zero above the diagonal
+    for j in range(p):
+        a = matrix[:, j]
+        for k in range(j):
+            a = a - cols[k] * cols[k][j]
+        cols.append(jnp.where(rows >= j, a / jnp.sqrt(a[j]), 0.0))
+    z = []  # L z = vector
+    for i in range(p):
+        z.append((vector[i] - sum((cols[k][i] * z[k] for k in range(i)), 0.0)) / cols[i][i])
+    x = [None] * p  # L^T x = z
+    for i in reversed(range(p)):
+        rest = sum((cols[i][k] * x[k] for k in range(i + 1, p)), 0.0)
+        x[i] = (z[i] - rest) / cols[i][i]
+    return jnp.stack(x)
 
 
 class _NormalState(eqx.Module):
