@@ -1,7 +1,7 @@
 """Time to the first result: the CLI in fresh processes, cold and warm, before against after.
 
-Run: ``.venv/bin/python benchmarks/startup.py [--before REF] [--repeats N] [--quick]``;
-writes ``benchmarks/results/startup.md``.
+Run: ``.venv/bin/python benchmarks/startup.py [--before REF] [--repeats N] [--quick]
+[--python PY]``; writes ``benchmarks/results/startup.md``.
 
 Commands, each in a fresh ``python`` process running ``brdffit.cli.main``:
 ``--version``; ``render FIT.json --size 256`` (EXR only, and with ``--png``);
@@ -14,6 +14,12 @@ option is ``--eta-per-channel`` or ``--per-channel eta``, whichever the variant 
   is this work tree, uncommitted changes included). Both run
   with the same interpreter and packages; ``PYTHONPATH`` picks the source tree.
   Runs alternate between the variants so that a change of load hits both.
+- **Interpreter.** ``--python`` (default: the one running this script) is the
+  interpreter of every timed process, e.g. that of a venv holding only brdffit's
+  runtime dependencies, as ``pip install brdffit`` makes it: the import of jax reads
+  the metadata of every installed distribution, so the development venv, with the
+  test, docs and bench extras, starts slower. Both trees are byte-compiled first and
+  ``PYTHONDONTWRITEBYTECODE`` is cleared for the children, as in an installed package.
 - **Cold / warm.** Cold: an empty ``BRDFFIT_CACHE_DIR`` for every run. Warm: a cache
   folder that one earlier run of every command has filled.
 - **Wall, CPU.** Wall from just before the process starts until ``wait4`` returns;
@@ -27,11 +33,15 @@ option is ``--eta-per-channel`` or ``--per-channel eta``, whichever the variant 
   tracing, lowering and compiling (``colour`` and ``matplotlib`` are imported on first
   use, late in a run, and count here; what is imported inside those spans, such as
   ``scipy`` when an export's lowering initialises LAPACK, counts in the span and is
-  given as *of which imports*). *tracing*: ``/jax/core/compile/jaxpr_trace_duration``; *lowering*:
+  given as *of which imports*). *stored programs*: the time in ``brdffit._aot._load``,
+  which reads and deserialises the programs kept on disk (compiled executables; before
+  49cc1af, traced programs whose compilation then hit the persistent cache).
+  *tracing*: ``/jax/core/compile/jaxpr_trace_duration``; *lowering*:
   ``.../jaxpr_to_mlir_module_duration``; *cache load*: the
   ``backend_compile_duration`` of compilations that hit the persistent cache (key,
   read, deserialise); *compile*: that of those that missed. *other*: the rest of the
-  in-process wall (execution, file IO, JAX's backend start, Python); negative where
+  in-process wall (execution, file IO, JAX's backend start, Python, LAPACK's
+  initialisation for a stored program that calls it); negative where
   the spans overlap on two threads (the demo renders the truth beside the fit).
 - **Load.** The machine is shared: ``os.getloadavg()`` is recorded before every run.
 """
@@ -52,6 +62,9 @@ import time
 
 HERE = os.path.dirname(os.path.abspath(__file__))
 ROOT = os.path.dirname(HERE)
+
+#: The interpreter of the timed processes (``--python``; default: this one).
+PYTHON = sys.executable
 
 #: The commit this work started from: the "before" of the results.
 DEFAULT_BEFORE = "9dd33ad"
@@ -95,6 +108,19 @@ def _probe(out: str, argv: list[str]) -> int:
     mon.register_event_duration_secs_listener(on_duration)
     mon.register_event_listener(on_event)
     mon.register_scalar_listener(on_start)
+    from brdffit import _aot
+
+    stored = [0.0]  # seconds in _aot._load: reading and deserialising stored programs
+    load = _aot._load
+
+    def timed_load(*a, **kw):
+        t = time.perf_counter()
+        try:
+            return load(*a, **kw)
+        finally:
+            stored[0] += time.perf_counter() - t
+
+    _aot._load = timed_load
     from brdffit.cli import main
 
     try:
@@ -103,7 +129,9 @@ def _probe(out: str, argv: list[str]) -> int:
         rc = done.code or 0
     total = time.perf_counter() - t0
     with open(out, "w") as fh:
-        json.dump({"rc": rc, "total": total, "events": events, "hits": hits}, fh)
+        json.dump(
+            {"rc": rc, "total": total, "events": events, "hits": hits, "stored": stored[0]}, fh
+        )
     return rc
 
 
@@ -134,7 +162,7 @@ def _raster(variants: dict, repeats: int) -> dict:
     for rep in range(repeats):
         for size in (256, 512):
             for variant in list(variants) if rep % 2 == 0 else list(variants)[::-1]:
-                cmd = [sys.executable, "-c", _RASTER, str(size)]
+                cmd = [PYTHON, "-c", _RASTER, str(size)]
                 env = _env(variants[variant], "off")
                 res = subprocess.run(cmd, env=env, capture_output=True, text=True)
                 if res.returncode == 0:
@@ -145,6 +173,8 @@ def _raster(variants: dict, repeats: int) -> dict:
 # ---- the parent ----------------------------------------------------------------------
 def _env(tree: str, cache: str) -> dict:
     env = dict(os.environ)
+    # an installed package has its bytecode (pip compiles it); so do the trees (main)
+    env.pop("PYTHONDONTWRITEBYTECODE", None)
     env["PYTHONPATH"] = os.pathsep.join([os.path.join(tree, "src"), tree])
     env["BRDFFIT_CACHE_DIR"] = cache
     return env
@@ -213,7 +243,7 @@ def _args(template: list[str], work: str) -> list[str]:
 
 def _per_channel_option(tree: str) -> str:
     """``--per-channel eta`` where the variant's ``fit`` has it, else ``--eta-per-channel``."""
-    cmd = [sys.executable, "-c", _MAIN, "fit", "--help"]
+    cmd = [PYTHON, "-c", _MAIN, "fit", "--help"]
     res = subprocess.run(cmd, env=_env(tree, "off"), capture_output=True, text=True)
     return "--per-channel eta" if "--per-channel" in res.stdout else "--eta-per-channel"
 
@@ -222,7 +252,7 @@ def _breakdown(tree, work, cache, args, log) -> dict:
     out = os.path.join(work, "probe.json")
     if os.path.exists(out):
         os.remove(out)
-    cmd = [sys.executable, "-X", "importtime", os.path.abspath(__file__), "--probe", out, "--"]
+    cmd = [PYTHON, "-X", "importtime", os.path.abspath(__file__), "--probe", out, "--"]
     res = _timed(cmd + args, _env(tree, cache), log)
     if res["rc"] != 0 or not os.path.exists(out):
         with open(log, encoding="utf-8", errors="replace") as fh:
@@ -261,7 +291,8 @@ def _breakdown(tree, work, cache, args, log) -> dict:
         sums["hit" if h == "cache_hits" else "miss"] += d
     for _, _, d in backends[len(probe["hits"]) :]:  # compilations that skip the cache
         sums["miss"] += d
-    counted = imports + sums["trace"] + sums["lower"] + sums["hit"] + sums["miss"]
+    stored = probe.get("stored", 0.0)
+    counted = imports + sums["trace"] + sums["lower"] + sums["hit"] + sums["miss"] + stored
     return {
         "rc": probe["rc"],
         "wall": res["wall"],
@@ -269,6 +300,7 @@ def _breakdown(tree, work, cache, args, log) -> dict:
         "imports": imports,
         "imports_inside": inside,
         **sums,
+        "stored": stored,
         "n_hit": probe["hits"].count("cache_hits"),
         "n_miss": probe["hits"].count("cache_misses"),
         "other": probe["total"] - counted,
@@ -297,7 +329,15 @@ def main() -> None:
     ap.add_argument("--quick", action="store_true", help="2 warm, 1 cold run per command")
     ap.add_argument("--only", default=None, help="comma-separated command names to run")
     ap.add_argument("--out", default=os.path.join(HERE, "results", "startup.md"))
+    ap.add_argument(
+        "--python",
+        default=sys.executable,
+        help="interpreter of the timed processes, e.g. of a venv with only brdffit's "
+        "runtime dependencies (default: this one)",
+    )
     opts = ap.parse_args()
+    global PYTHON
+    PYTHON = opts.python
     if opts.quick:
         opts.repeats, opts.cold_repeats = 2, 1
 
@@ -309,6 +349,8 @@ def main() -> None:
         for variant, tree in trees.items():
             if tree != ROOT:
                 _git("worktree", "add", "--detach", tree, getattr(opts, variant))
+            dirs = [os.path.join(tree, d) for d in ("src", "data_synth")]
+            subprocess.run([PYTHON, "-m", "compileall", "-q", *dirs], env=_env(tree, "off"))
         _measure(opts, scratch, trees)
     finally:
         for tree in trees.values():
@@ -344,7 +386,7 @@ def _measure(opts, scratch: str, trees: dict) -> None:
         else:
             cache = warm_caches[variant]
         log = os.path.join(scratch, f"{variant}-{len(runs)}.log")
-        cmd = [sys.executable, "-c", _MAIN, *_args(commands[name], work)]
+        cmd = [PYTHON, "-c", _MAIN, *_args(commands[name], work)]
         res = _timed(cmd, _env(tree, cache), log)
         runs.setdefault((variant, name, state), []).append(res)
         if state == "cold":
@@ -361,13 +403,13 @@ def _measure(opts, scratch: str, trees: dict) -> None:
 
     interp = []
     for _ in range(max(3, opts.repeats)):
-        interp.append(_timed([sys.executable, "-c", "pass"], os.environ, os.devnull)["wall"])
+        interp.append(_timed([PYTHON, "-c", "pass"], _env(ROOT, "off"), os.devnull)["wall"])
     for state, reps in (("cold", opts.cold_repeats), ("warm", opts.repeats)):
         if state == "warm":  # fill each variant's warm cache with one run of everything
             for name in order:
                 for variant in variants:
                     tree, work = variants[variant], works[variant]
-                    cmd = [sys.executable, "-c", _MAIN, *_args(commands[name], work)]
+                    cmd = [PYTHON, "-c", _MAIN, *_args(commands[name], work)]
                     _timed(cmd, _env(tree, warm_caches[variant]), os.devnull)
         for name in order:
             for rep in range(reps):
@@ -397,19 +439,34 @@ def _measure(opts, scratch: str, trees: dict) -> None:
     _write(opts, runs, breakdown, interp, loads, order, before_ref, after_ref, dirty, raster)
 
 
-def _versions() -> str:
-    from importlib.metadata import version
+_VERSIONS = """
+import importlib.metadata as m, platform
+names = ("jax", "jaxlib", "numpy", "ml_dtypes", "equinox", "colour-science", "matplotlib")
+print(f"Python {platform.python_version()}; " + ", ".join(f"{n} {m.version(n)}" for n in names)
+      + f"; {len(list(m.distributions()))} installed distributions")
+"""
 
-    names = ("jax", "jaxlib", "numpy", "ml_dtypes", "equinox", "colour-science", "matplotlib")
-    return ", ".join(f"{n} {version(n)}" for n in names)
+
+def _interpreter() -> str:
+    """This venv's interpreter, or the other one's folder name (no paths of this machine)."""
+    if os.path.realpath(PYTHON) == os.path.realpath(sys.executable):
+        return "`.venv` (the development environment: `make test`'s extras included)"
+    return "`" + os.path.basename(os.path.dirname(os.path.dirname(PYTHON))) + "` (`--python`)"
+
+
+def _versions() -> str:
+    """The timed interpreter's versions, and how many distributions it has installed
+    (jax's import reads the metadata of every one, looking for a ROCm plugin)."""
+    res = subprocess.run([PYTHON, "-c", _VERSIONS], capture_output=True, text=True, check=True)
+    return res.stdout.strip()
 
 
 def _write(opts, runs, breakdown, interp, loads, order, before_ref, after_ref, dirty, raster):
     lines = [
         "# Time to the first result: the CLI in fresh processes",
         "",
-        f"Machine: `os.cpu_count()` = {os.cpu_count()}, {platform.machine()}, Python "
-        f"{platform.python_version()}; {_versions()}. The machine is shared with other "
+        f"Machine: `os.cpu_count()` = {os.cpu_count()}, {platform.machine()}; "
+        f"interpreter {_interpreter()}: {_versions()}. The machine is shared with other "
         "jobs: `os.getloadavg()` (1, 5, 15 min) was "
         + " -> ".join("(" + ", ".join(f"{x:.2f}" for x in la) + ")" for la in loads)
         + " at the start, after the timed runs and at the end; the 1-min load before each "
@@ -474,8 +531,8 @@ def _write(opts, runs, breakdown, interp, loads, order, before_ref, after_ref, d
         "## Where the time goes (one instrumented run each, seconds)",
         "",
         "| command | state | variant | wall | imports | tracing | lowering | cache load (hits) "
-        "| compile (misses) | of which imports | other | hits / misses |",
-        "|---|---|---|---|---|---|---|---|---|---|---|---|",
+        "| compile (misses) | of which imports | stored programs | other | hits / misses |",
+        "|---|---|---|---|---|---|---|---|---|---|---|---|---|",
     ]
     for name in order:
         for state in ("warm", "cold"):
@@ -485,13 +542,14 @@ def _write(opts, runs, breakdown, interp, loads, order, before_ref, after_ref, d
                     continue
                 if "imports" not in r:
                     lines.append(
-                        f"| {name} | {state} | {variant} | failed (exit {r['rc']}) |||||||"
+                        f"| {name} | {state} | {variant} | failed (exit {r['rc']}) ||||||||"
                     )
                     continue
                 lines.append(
                     f"| {name} | {state} | {variant} | {r['wall']:.2f} | {r['imports']:.2f} | "
                     f"{r['trace']:.2f} | {r['lower']:.2f} | {r['hit']:.2f} | {r['miss']:.2f} | "
-                    f"{r['imports_inside']:.2f} | {r['other']:.2f} | {r['n_hit']} / {r['n_miss']} |"
+                    f"{r['imports_inside']:.2f} | {r['stored']:.2f} | {r['other']:.2f} | "
+                    f"{r['n_hit']} / {r['n_miss']} |"
                 )
     lines += [
         "",

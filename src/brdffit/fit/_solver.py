@@ -90,26 +90,30 @@ TRUST_REGION = {"high_cutoff": 0.5, "high_constant": 100.0, "low_constant": 0.1}
 def cholesky_solve(matrix: Array, vector: Array) -> Array:
     """``matrix^-1 vector`` for a symmetric positive definite ``matrix``; NaN if it is not.
 
-    The Cholesky factor by columns and the two triangular solves, written out over the
-    static size ``p`` (a fit has a few parameters): a program without LAPACK calls loads
-    from the disk cache without initialising LAPACK, which imports SciPy.
+    The Cholesky factor column by column, then the two triangular solves, as loops over
+    the ``p`` rows: the program calls no LAPACK, so it loads from the disk cache without
+    LAPACK's initialisation, which imports SciPy (docs/design/decisions.md). As loops,
+    the program is as large for every ``p``; unrolled, it compiled more slowly.
     """
     p = matrix.shape[-1]
     rows = jnp.arange(p)
-    cols = []  # column j of the lower factor L, zero above the diagonal
-    for j in range(p):
-        a = matrix[:, j]
-        for k in range(j):
-            a = a - cols[k] * cols[k][j]
-        cols.append(jnp.where(rows >= j, a / jnp.sqrt(a[j]), 0.0))
-    z = []  # L z = vector
-    for i in range(p):
-        z.append((vector[i] - sum((cols[k][i] * z[k] for k in range(i)), 0.0)) / cols[i][i])
-    x = [None] * p  # L^T x = z
-    for i in reversed(range(p)):
-        rest = sum((cols[i][k] * x[k] for k in range(i + 1, p)), 0.0)
-        x[i] = (z[i] - rest) / cols[i][i]
-    return jnp.stack(x)
+
+    def column(j, low):  # columns >= j of ``low`` are still zero
+        a = matrix[:, j] - low @ low[j, :]
+        return low.at[:, j].set(jnp.where(rows >= j, a / jnp.sqrt(a[j]), 0.0))
+
+    low = jax.lax.fori_loop(0, p, column, jnp.zeros_like(matrix))
+
+    def forward(i, z):  # L z = vector; entries >= i of z are still zero
+        return z.at[i].set((vector[i] - low[i, :] @ z) / low[i, i])
+
+    z = jax.lax.fori_loop(0, p, forward, jnp.zeros_like(vector))
+
+    def backward(k, x):  # L^T x = z, from the last row; entries <= i of x are zero
+        i = p - 1 - k
+        return x.at[i].set((z[i] - low[:, i] @ x) / low[i, i])
+
+    return jax.lax.fori_loop(0, p, backward, jnp.zeros_like(vector))
 
 
 class _NormalState(eqx.Module):
