@@ -77,7 +77,9 @@ def configure_jax() -> str:
 def enable_compilation_cache() -> str:
     """Turn on JAX's persistent compilation cache in the user cache directory.
 
-    ``BRDFFIT_CACHE_DIR`` overrides the location; ``BRDFFIT_CACHE_DIR=off`` disables it.
+    brdffit keeps the compiled fit and render programs in its ``aot`` folder (read by
+    the next process without tracing or compiling). ``BRDFFIT_CACHE_DIR`` overrides the
+    location; ``BRDFFIT_CACHE_DIR=off`` disables both.
     """
     import jax
 
