@@ -161,3 +161,24 @@ def test_energy_conserve_holds_the_albedo_at_one():
     assert "energy" not in codes(res)
     free = bf.fit(table, multistart=1)
     assert free.cost < res.cost  # the constraint binds
+
+
+@pytest.mark.parametrize(
+    "model, rule",
+    [
+        (bf.Lambert(kd=[0.2, 0.5, 0.7]), 32),  # far below 1: the coarse rule
+        (bf.Lambert(kd=[0.2, 0.99, 1.2]), 64),  # near 1 and above: the fine rule
+    ],
+)
+def test_energy_albedo_is_the_coarse_or_the_fine_rule(model, rule):
+    """The energy check's one loop (coarse rule, then the fine one in blocks) gives
+    brdffit.albedo's value of the rule it picks (an internal invariant of fit/_checks)."""
+    import jax.numpy as jnp
+
+    from brdffit.fit._checks import ALBEDO_ANGLES_DEG, energy_albedo
+
+    got = np.asarray(energy_albedo(model, jnp.float64))
+    want = np.asarray(bf.albedo(model, np.deg2rad(ALBEDO_ANGLES_DEG), n=rule))
+    np.testing.assert_allclose(got, want, rtol=1e-13)
+    other = np.asarray(bf.albedo(model, np.deg2rad(ALBEDO_ANGLES_DEG), n=96 - rule))
+    assert np.max(np.abs(got - other)) > 1e-9  # the two rules differ: the pick is tested
