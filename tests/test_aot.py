@@ -367,3 +367,20 @@ def test_a_second_process_hits(cache, x64):
     assert outs[0][0] == "{'miss': 1}"
     assert outs[1][0] == "{'hit': 1}"
     np.testing.assert_array_equal(outs[0][1], outs[1][1])
+
+
+def test_prefetch_loads_what_cached_compile_then_takes(cache):
+    def fn(lobe, x, n):
+        return make_fn()(lobe, x, n)
+
+    _aot.prefetch("test.lobe", (), fn, *args())  # no file yet: nothing happens
+    assert files(cache) == [] and _aot.STATS == {}
+    _aot.cached_compile("test.lobe", (), fn, *args())
+    _aot.forget()
+    _aot.STATS.clear()
+    _aot.prefetch("test.lobe", (), fn, *args())  # loads in a thread
+    program = _aot.cached_compile("test.lobe", (), fn, *args())  # waits for it, or takes it
+    assert _aot.STATS == {"hit": 1}
+    assert_same(program(*args()), make_fn()(*args()))
+    _aot.prefetch("test.lobe", (), fn, *args(size=7))  # another shape, no file: nothing
+    assert len(files(cache)) == 1

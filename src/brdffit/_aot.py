@@ -51,6 +51,7 @@ import re
 import struct
 import sys
 import tempfile
+import threading
 from collections.abc import Callable
 from typing import Any
 
@@ -58,7 +59,15 @@ import jax
 import numpy as np
 from jax.experimental import serialize_executable
 
-__all__ = ["cached_call", "cached_compile", "cache_dir", "fingerprint", "forget", "STATS"]
+__all__ = [
+    "cached_call",
+    "cached_compile",
+    "cache_dir",
+    "fingerprint",
+    "forget",
+    "prefetch",
+    "STATS",
+]
 
 _log = logging.getLogger(__name__)
 
@@ -74,6 +83,11 @@ STATS: collections.Counter = collections.Counter()
 #: digest -> the loaded executable (a ``jax.stages.Compiled``), or None where the disk path failed.
 _MEMO: dict[str, Callable | None] = {}
 _FINGERPRINTS: dict[str, str] = {}
+#: digest -> the event a :func:`prefetch` thread sets once it has put its load in _MEMO.
+_LOADING: dict[str, threading.Event] = {}
+#: digests that a prefetch loaded and no call has used yet (their first use is a "hit")
+_PREFETCHED: set[str] = set()
+_LOADING_LOCK = threading.Lock()
 
 #: Non-array leaves whose repr is their value: only these may be baked into a key.
 _PLAIN = (type(None), bool, int, float, complex, str, bytes, np.dtype)
@@ -150,7 +164,10 @@ def _sources(top: str) -> tuple[str, list[str]]:
 
 def forget() -> None:
     """Drop what this process has loaded, as a fresh process starts (the files stay)."""
+    for event in list(_LOADING.values()):
+        event.wait()
     _MEMO.clear()
+    _PREFETCHED.clear()
     _FINGERPRINTS.clear()
 
 
@@ -217,6 +234,52 @@ def cached_compile(name: str, key: Any, fn: Callable, *args) -> Callable:
     return program
 
 
+def prefetch(name: str, key: Any, fn: Callable, *args) -> None:
+    """Start loading the stored executable that :func:`cached_compile` would return for
+    these arguments, in a thread, if its file is there; return at once.
+
+    A caller that knows the shapes of a later program (the fit's solve, while its guess
+    runs) overlaps the load with its own work. Nothing is compiled here: without a file,
+    or under a transformation, it does nothing.
+    """
+    leaves, treedef = jax.tree_util.tree_flatten(args)
+    folder = cache_dir()
+    if folder is None or any(isinstance(x, jax.core.Tracer) for x in leaves):
+        return
+    dynamic = [_is_array(x) for x in leaves]
+    try:
+        text = _key_text(name, key, fn, treedef, leaves, dynamic)
+    except _Unkeyable:
+        return
+    digest = hashlib.sha256(text.encode()).hexdigest()
+    path = _path(folder, name, digest)
+    with _LOADING_LOCK:
+        if digest in _MEMO or digest in _LOADING or not os.path.exists(path):
+            return
+        done = _LOADING[digest] = threading.Event()
+    inputs = [x for x, d in zip(leaves, dynamic, strict=True) if d]
+
+    def load():
+        try:
+            compiled = _load(path, text, inputs)
+        except Exception as err:  # _resolve tries again, and reports
+            _log.info("aot %s: prefetch failed (%s: %s)", name, type(err).__name__, err)
+            compiled = None
+        with _LOADING_LOCK:
+            if compiled is not None:
+                _MEMO[digest] = compiled
+                _PREFETCHED.add(digest)
+            del _LOADING[digest]
+        done.set()
+
+    threading.Thread(target=load, daemon=True, name=f"brdffit-aot-{name}").start()
+
+
+def _path(folder: str, name: str, digest: str) -> str:
+    safe = re.sub(r"[^A-Za-z0-9._-]", "_", name)
+    return os.path.join(folder, f"{safe}-{digest[:32]}.xla")
+
+
 def _resolve(name, key, fn, leaves, treedef):
     """``(call, dynamic, digest)``: the executable for these arguments, or None."""
     dynamic = [_is_array(x) for x in leaves]
@@ -231,12 +294,20 @@ def _resolve(name, key, fn, leaves, treedef):
         STATS["fallback"] += 1
         return None, dynamic, None
     digest = hashlib.sha256(text.encode()).hexdigest()
+    with _LOADING_LOCK:
+        loading = _LOADING.get(digest)
+    if loading is not None:  # a prefetch is loading it: wait, rather than load it twice
+        loading.wait()
     if digest in _MEMO:
-        STATS["memo" if _MEMO[digest] is not None else "fallback"] += 1
+        if digest in _PREFETCHED:
+            _PREFETCHED.discard(digest)
+            STATS["hit"] += 1
+        else:
+            STATS["memo" if _MEMO[digest] is not None else "fallback"] += 1
         return _MEMO[digest], dynamic, digest
     inputs = [x for x, d in zip(leaves, dynamic, strict=True) if d]
     safe = re.sub(r"[^A-Za-z0-9._-]", "_", name)
-    path = os.path.join(folder, f"{safe}-{digest[:32]}.xla")
+    path = _path(folder, name, digest)
     try:
         call = _load(path, text, inputs)
         if call is None:

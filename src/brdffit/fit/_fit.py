@@ -367,20 +367,24 @@ def start_points(problem: Problem, guessed) -> np.ndarray:
     return np.stack(rows).astype(problem.dtype)
 
 
+def _guess_plan(problem: Problem) -> tuple[tuple[str, ...], tuple[str, ...]] | None:
+    """The parameters the guess solves linearly and those it grids; None if no guess."""
+    todo = [n for n in problem.config.layout.names if n not in problem.given]
+    params = _method(problem.template, "parameters")()
+    linear = tuple(n for n in todo if params[n].linear)
+    gridded = tuple(n for n in todo if not params[n].linear and params[n].grid)
+    return (linear, gridded) if linear or gridded else None
+
+
 def guess(problem: Problem):
     """``(grid, scores, solved, gridded)`` of the initial guess, or ``None`` if not needed.
 
     Returns the compile time as well: ``(guessed, compile_seconds)``.
     """
-    layout = problem.config.layout
-    todo = [n for n in layout.names if n not in problem.given]
-    if not todo:
+    plan = _guess_plan(problem)
+    if plan is None:
         return None, 0.0
-    params = _method(problem.template, "parameters")()
-    linear = tuple(n for n in todo if params[n].linear)
-    gridded = tuple(n for n in todo if not params[n].linear and params[n].grid)
-    if not linear and not gridded:
-        return None, 0.0
+    linear, gridded = plan
     idx = grid_subset(problem.data["values"], problem.data["weight"])
     data = {
         "wi": problem.data["wi"][idx],
@@ -397,16 +401,16 @@ def guess(problem: Problem):
 
 def solve_problem(problem: Problem) -> tuple[dict, float]:
     """The host outputs of one problem's compiled solve, and the compile seconds."""
+    key, fn = ("solve", problem.config), solve_fn(problem.config)
     with precision(problem.dtype):
+        # the solve's program loads from the disk cache while the guess runs; its starts
+        # are `multistart` rows unless the guess's grid has fewer points
+        n_starts = 1 if _guess_plan(problem) is None else problem.multistart
+        like = np.zeros((n_starts, problem.config.layout.size), problem.dtype)
+        PROGRAMS.prefetch(key, fn, like, problem.template, problem.data)
         guessed, seconds = guess(problem)
         y0s = start_points(problem, guessed)
-        out, more = PROGRAMS.call(
-            ("solve", problem.config),
-            solve_fn(problem.config),
-            y0s,
-            problem.template,
-            problem.data,
-        )
+        out, more = PROGRAMS.call(key, fn, y0s, problem.template, problem.data)
         return to_host(out), seconds + more
 
 

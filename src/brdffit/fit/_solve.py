@@ -29,7 +29,7 @@ from dataclasses import dataclass
 import jax
 import numpy as np
 
-from .._aot import cached_compile, fingerprint
+from .._aot import cached_compile, fingerprint, prefetch
 from ._guess import grid_search
 from ._layout import Layout
 from ._residual import with_scale
@@ -131,6 +131,14 @@ class Compiled:
                     with self._lock:
                         self._programs[full] = program
         return program(*args), seconds
+
+    def prefetch(self, key, fn, *args) -> None:
+        """Start loading, in a thread, the stored program that ``call(key, fn, *args)``
+        will need, if it is not compiled here yet (:func:`brdffit._aot.prefetch`)."""
+        leaves, treedef = jax.tree_util.tree_flatten(args)
+        shapes = tuple((np.shape(a), str(getattr(a, "dtype", type(a)))) for a in leaves)
+        if (key, treedef, shapes) not in self._programs:
+            prefetch("fit", (repr(key), *_FINGERPRINTS), fn, *args)
 
     def __len__(self) -> int:
         return len(self._programs)
