@@ -449,9 +449,10 @@ print(f"Python {platform.python_version()}; " + ", ".join(f"{n} {m.version(n)}" 
 
 def _interpreter() -> str:
     """This venv's interpreter, or the other one's folder name (no paths of this machine)."""
-    if os.path.realpath(PYTHON) == os.path.realpath(sys.executable):
+    if os.path.abspath(os.path.dirname(os.path.dirname(PYTHON))) == os.path.abspath(sys.prefix):
         return "`.venv` (the development environment: `make test`'s extras included)"
-    return "`" + os.path.basename(os.path.dirname(os.path.dirname(PYTHON))) + "` (`--python`)"
+    venv = os.path.basename(os.path.dirname(os.path.dirname(PYTHON)))
+    return f"`{venv}` (`--python`: a venv of `pip install .`, brdffit's runtime dependencies)"
 
 
 def _versions() -> str:
