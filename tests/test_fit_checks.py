@@ -171,8 +171,8 @@ def test_energy_conserve_holds_the_albedo_at_one():
     ],
 )
 def test_energy_albedo_is_the_coarse_or_the_fine_rule(model, rule):
-    """The energy check's one loop (coarse rule, then the fine one in blocks) gives
-    brdffit.albedo's value of the rule it picks (an internal invariant of fit/_checks)."""
+    """The energy check gives brdffit.albedo's value of the rule it picks: the coarse one
+    far below 1, the fine one near 1 (an internal invariant of fit/_checks)."""
     import jax.numpy as jnp
 
     from brdffit.fit._checks import ALBEDO_ANGLES_DEG, energy_albedo

@@ -26,7 +26,7 @@ from jax.typing import ArrayLike
 
 
 @functools.cache
-def rule(n: int) -> tuple[np.ndarray, np.ndarray]:
+def _rule(n: int) -> tuple[np.ndarray, np.ndarray]:
     """Nodes ``h (K, 3)`` and weights ``(K,)`` (sr) of the half-vector rule, float64."""
     u = (np.arange(n) + 0.5) / n
     theta = u * u * (np.pi / 2)
@@ -49,13 +49,7 @@ def albedo(model, theta_o: ArrayLike, n: int = 64) -> Array:
     theta_o = jnp.atleast_1d(jnp.asarray(theta_o))
     dtype = theta_o.dtype if jnp.issubdtype(theta_o.dtype, jnp.floating) else jnp.float32
     theta_o = theta_o.astype(dtype)
-    h, w = (jnp.asarray(a, dtype) for a in rule(int(n)))
-    return albedo_sum(model, theta_o, h, w)
-
-
-def albedo_sum(model, theta_o: Array, h: Array, w: Array) -> Array:
-    """The sum ``(V, C)`` of :func:`albedo`'s integrand over half-vector nodes ``h (K, 3)``
-    with weights ``w (K,)`` (part of a :func:`rule`, in ``theta_o``'s float dtype)."""
+    h, w = (jnp.asarray(a, dtype) for a in _rule(int(n)))
     zero = jnp.zeros_like(theta_o)
     wo = jnp.stack([jnp.sin(theta_o), zero, jnp.cos(theta_o)], -1)  # (V, 3)
     cos_d = jnp.einsum("vj,kj->vk", wo, h)  # wo.h (V, K)

@@ -35,7 +35,7 @@ import jax
 import jax.numpy as jnp
 import numpy as np
 
-from .._albedo import albedo_sum, rule
+from .._albedo import albedo
 from .._parameters import show
 from ._result import FitWarning
 
@@ -46,7 +46,6 @@ _ALBEDO_TOL = 2e-3
 #: albedo comes within ``_COARSE_MARGIN`` of 1 (the coarse rule's error was at most 1.7e-3
 #: against a 512 rule, for Beckmann, GGX and Blinn-Phong lobes down to alpha = 0.01).
 _COARSE_N, _FINE_N, _COARSE_MARGIN = 32, 64, 0.02
-assert (2 * _FINE_N**2) % (2 * _COARSE_N**2) == 0  # the fine rule in coarse-sized blocks
 _RHO_MAX = 0.999
 _CONTRAST = 3.0
 
@@ -57,33 +56,14 @@ def energy_albedo(model, dtype) -> jax.Array:
     The coarse rule (``2 * 32^2`` nodes) costs a quarter of the fine one (``2 * 64^2``),
     which is as much as the solve of a 1e3-sample fit; the fine rule is evaluated only
     where the coarse albedo is within ``_COARSE_MARGIN`` of 1 (under ``vmap`` both are).
-    One loop evaluates the coarse rule, then the fine one in blocks of the coarse size:
-    the program holds one copy of the model's evaluation, not two.
     """
     angles = jnp.deg2rad(jnp.asarray(ALBEDO_ANGLES_DEG, dtype))
-    (hc, wc), (hf, wf) = rule(_COARSE_N), rule(_FINE_N)
-    k = wc.size
-    blocks = 1 + wf.size // k  # block 0: the coarse rule; then the fine one's blocks
-    h = jnp.asarray(np.concatenate([hc, hf]).reshape(blocks, k, 3), dtype)
-    w = jnp.asarray(np.concatenate([wc, wf]).reshape(blocks, k), dtype)
-
-    def near_one(coarse):
-        return jnp.max(coarse) > 1.0 - _COARSE_MARGIN
-
-    def more(state):
-        j, coarse, _ = state
-        return (j == 0) | ((j < blocks) & near_one(coarse))
-
-    def block(state):
-        j, coarse, fine = state
-        part = albedo_sum(model, angles, h[j], w[j])
-        first = j == 0
-        return j + 1, jnp.where(first, part, coarse), jnp.where(first, fine, fine + part)
-
-    shape = jax.eval_shape(albedo_sum, model, angles, h[0], w[0])
-    zeros = jnp.zeros(shape.shape, shape.dtype)
-    _, coarse, fine = jax.lax.while_loop(more, block, (jnp.asarray(0), zeros, zeros))
-    return jnp.where(near_one(coarse), fine, coarse)
+    coarse = albedo(model, angles, n=_COARSE_N)
+    return jax.lax.cond(
+        jnp.max(coarse) > 1.0 - _COARSE_MARGIN,
+        lambda: albedo(model, angles, n=_FINE_N),
+        lambda: coarse,
+    )
 
 
 def highlight_quantiles(lum: np.ndarray) -> np.ndarray:
