@@ -147,7 +147,7 @@ def _summary(config, y, r, lin, template, data, result, steps, cost, costs) -> d
 
 
 #: optimistix results a fit can end with, by name; :func:`result_code` numbers them (an
-#: int crosses an exported program's boundary, an optimistix item does not).
+#: int crosses a stored program's boundary, an optimistix item does not).
 RESULT_NAMES = tuple(
     n
     for n in (

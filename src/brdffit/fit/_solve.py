@@ -102,8 +102,8 @@ class Compiled:
     use (``key`` names the static configuration that ``fn`` closes over) and returns
     ``(outputs, compile_seconds)``; the compile time is 0 when it was compiled before.
     Compilation goes through :func:`brdffit._aot.cached_compile`: a fresh process loads
-    the traced program from disk instead of tracing optimistix again (where the CLI has
-    turned the cache on).
+    the compiled program from disk instead of tracing and compiling it again (where the
+    CLI has turned the cache on).
     """
 
     def __init__(self):

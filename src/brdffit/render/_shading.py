@@ -26,8 +26,8 @@ the shading normal ``n`` by :func:`brdffit._frame.world_to_local` (Duff et al.
 mesh modes). ``dtype`` is the float type of the computation (JAX's default float
 when ``None``: float32 unless x64 is enabled). Every mode is jitted once per
 shape and is differentiable with respect to the model's parameters. Where a
-compilation cache folder is set (the CLI sets one), a mode's traced program is also
-kept on disk (:mod:`brdffit._aot`), so that a new process does not trace it again.
+compilation cache folder is set (the CLI sets one), a mode's compiled program is also
+kept on disk (:mod:`brdffit._aot`), so that a new process neither traces nor compiles it.
 """
 
 from __future__ import annotations
@@ -103,9 +103,9 @@ def _check(api: str, model, mesh, scene, size, dtype, need_mesh: bool):
 
 
 def _cached(mode: str, shader, *args):
-    """``shader(*args)`` through an ahead-of-time export on disk (:mod:`brdffit._aot`).
+    """``shader(*args)`` through a compiled program on disk (:mod:`brdffit._aot`).
 
-    A fresh process then skips tracing and lowering the shader; the key covers the
+    A fresh process then skips tracing, lowering and compiling the shader; the key covers the
     brdffit and equinox sources (the model classes and eqx.Module), the arguments'
     structure, shapes and dtypes, and the static size and dtype.
     """
