@@ -4,6 +4,7 @@ import os
 import subprocess
 import sys
 import textwrap
+import threading
 
 import equinox as eqx
 import jax
@@ -379,8 +380,14 @@ def test_prefetch_loads_what_cached_compile_then_takes(cache):
     _aot.forget()
     _aot.STATS.clear()
     _aot.prefetch("test.lobe", (), fn, *args())  # loads in a thread
-    program = _aot.cached_compile("test.lobe", (), fn, *args())  # waits for it, or takes it
-    assert _aot.STATS == {"hit": 1}
+    for thread in threading.enumerate():
+        if thread.name.startswith("brdffit-aot-"):
+            thread.join()
+    (stored,) = files(cache)
+    os.remove(cache / stored)  # what is served now can only be what the prefetch loaded
+    program = _aot.cached_compile("test.lobe", (), fn, *args())
+    assert _aot.STATS == {"hit": 1}  # without the prefetch: a miss, and a new file
+    assert files(cache) == []
     assert_same(program(*args()), make_fn()(*args()))
     _aot.prefetch("test.lobe", (), fn, *args(size=7))  # another shape, no file: nothing
-    assert len(files(cache)) == 1
+    assert files(cache) == [] and _aot.STATS == {"hit": 1}

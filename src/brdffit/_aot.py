@@ -41,6 +41,7 @@ from __future__ import annotations
 
 import collections
 import contextlib
+import functools
 import hashlib
 import importlib.util
 import logging
@@ -248,11 +249,9 @@ def prefetch(name: str, key: Any, fn: Callable, *args) -> None:
         return
     dynamic = [_is_array(x) for x in leaves]
     try:
-        text = _key_text(name, key, fn, treedef, leaves, dynamic)
+        text, digest, path = _keyed(folder, name, key, fn, treedef, leaves, dynamic)
     except _Unkeyable:
         return
-    digest = hashlib.sha256(text.encode()).hexdigest()
-    path = _path(folder, name, digest)
     with _LOADING_LOCK:
         if digest in _MEMO or digest in _LOADING or not os.path.exists(path):
             return
@@ -275,9 +274,16 @@ def prefetch(name: str, key: Any, fn: Callable, *args) -> None:
     threading.Thread(target=load, daemon=True, name=f"brdffit-aot-{name}").start()
 
 
-def _path(folder: str, name: str, digest: str) -> str:
-    safe = re.sub(r"[^A-Za-z0-9._-]", "_", name)
-    return os.path.join(folder, f"{safe}-{digest[:32]}.xla")
+def _keyed(folder, name, key, fn, treedef, leaves, dynamic) -> tuple[str, str, str]:
+    """``(key text, digest, file path)`` of the stored program; raises ``_Unkeyable``."""
+    text = _key_text(name, key, fn, treedef, leaves, dynamic)
+    digest = hashlib.sha256(text.encode()).hexdigest()
+    return text, digest, os.path.join(folder, f"{_safe(name)}-{digest[:32]}.xla")
+
+
+def _safe(name: str) -> str:
+    """``name`` with only the characters a file name may hold."""
+    return re.sub(r"[^A-Za-z0-9._-]", "_", name)
 
 
 def _resolve(name, key, fn, leaves, treedef):
@@ -288,12 +294,11 @@ def _resolve(name, key, fn, leaves, treedef):
         STATS["plain"] += 1
         return None, dynamic, None
     try:
-        text = _key_text(name, key, fn, treedef, leaves, dynamic)
+        text, digest, path = _keyed(folder, name, key, fn, treedef, leaves, dynamic)
     except _Unkeyable as err:
         _log.info("aot %s: not keyable (%s); plain call", name, err)
         STATS["fallback"] += 1
         return None, dynamic, None
-    digest = hashlib.sha256(text.encode()).hexdigest()
     with _LOADING_LOCK:
         loading = _LOADING.get(digest)
     if loading is not None:  # a prefetch is loading it: wait, rather than load it twice
@@ -306,12 +311,10 @@ def _resolve(name, key, fn, leaves, treedef):
             STATS["memo" if _MEMO[digest] is not None else "fallback"] += 1
         return _MEMO[digest], dynamic, digest
     inputs = [x for x, d in zip(leaves, dynamic, strict=True) if d]
-    safe = re.sub(r"[^A-Za-z0-9._-]", "_", name)
-    path = _path(folder, name, digest)
     try:
         call = _load(path, text, inputs)
         if call is None:
-            call = _compile(path, text, fn, treedef, leaves, dynamic, safe)
+            call = _compile(path, text, fn, treedef, leaves, dynamic, name)
             STATS["miss"] += 1
         else:
             STATS["hit"] += 1
@@ -380,8 +383,10 @@ def _key_text(name, key, fn, treedef, leaves, dynamic) -> str:
     return "\n".join([name, key_text, fn_name, code, env, structure, ";".join(parts)])
 
 
+@functools.cache
 def _host() -> str:
-    """What compiled code depends on beyond JAX: XLA's flags, the backend and the CPU."""
+    """What compiled code depends on beyond JAX: XLA's flags, the backend and the CPU
+    (once per process: XLA reads its flags when the backend starts)."""
     client = jax.devices()[0].client
     cpu = ""
     with contextlib.suppress(OSError):
@@ -445,10 +450,10 @@ def _flat(fn, treedef, leaves, dynamic) -> Callable:
     return flat
 
 
-def _compile(path, text, fn, treedef, leaves, dynamic, safe):
+def _compile(path, text, fn, treedef, leaves, dynamic, name):
     """Compile ``fn`` at these arguments, write the executable, return it."""
     flat = _flat(fn, treedef, leaves, dynamic)
-    flat.__name__ = flat.__qualname__ = safe.replace(".", "_").replace("-", "_")
+    flat.__name__ = flat.__qualname__ = _safe(name).replace(".", "_").replace("-", "_")
     inputs = [x for x, d in zip(leaves, dynamic, strict=True) if d]
     compiled = jax.jit(flat).lower(*inputs).compile()
     hlo = compiled.as_text()

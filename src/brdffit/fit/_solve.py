@@ -111,10 +111,14 @@ class Compiled:
         self._locks: dict = {}  # one per program being compiled
         self._lock = threading.Lock()  # guards the two dicts
 
-    def call(self, key, fn, *args):
+    @staticmethod
+    def _full_key(key, args) -> tuple:
         leaves, treedef = jax.tree_util.tree_flatten(args)
         shapes = tuple((np.shape(a), str(getattr(a, "dtype", type(a)))) for a in leaves)
-        full = (key, treedef, shapes)
+        return key, treedef, shapes
+
+    def call(self, key, fn, *args):
+        full = self._full_key(key, args)
         seconds = 0.0
         with self._lock:
             program = self._programs.get(full)
@@ -135,9 +139,7 @@ class Compiled:
     def prefetch(self, key, fn, *args) -> None:
         """Start loading, in a thread, the stored program that ``call(key, fn, *args)``
         will need, if it is not compiled here yet (:func:`brdffit._aot.prefetch`)."""
-        leaves, treedef = jax.tree_util.tree_flatten(args)
-        shapes = tuple((np.shape(a), str(getattr(a, "dtype", type(a)))) for a in leaves)
-        if (key, treedef, shapes) not in self._programs:
+        if self._full_key(key, args) not in self._programs:
             prefetch("fit", (repr(key), *_FINGERPRINTS), fn, *args)
 
     def __len__(self) -> int:
