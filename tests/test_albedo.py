@@ -51,3 +51,34 @@ def test_a_sharp_lobe_is_resolved():
     fine = np.asarray(bf.albedo(ct, [0.0], n=256))[0, 0]
     assert abs(a - fine) < 5e-4
     assert 0.99 < fine < 1.0
+
+
+@pytest.mark.parametrize("name", [*bf.model_names(), "lambert+ggx+ggx"])
+def test_every_model_is_isotropic_and_half_the_rule_gives_the_whole_sum(name):
+    # the half rule (phi_h in (0, pi), weighted twice) against every node of the rule: a
+    # plain function carries no `isotropic` flag and gets the whole rule
+    model = bf.model_class(name)()
+    assert type(model).isotropic
+    theta = np.asarray(THETA, np.float64)
+    half = np.asarray(bf.albedo(model, theta, n=32))
+    whole = np.asarray(bf.albedo(lambda wi, wo: model(wi, wo), theta, n=32))
+    assert_allclose(half, whole, rtol=1e-11, atol=1e-14)
+
+
+def _tilted(isotropic: bool):
+    """``f = (1 + wi_y) / pi``, not mirror symmetric about the plane of incidence, with
+    the class flag that :func:`brdffit.albedo` reads."""
+
+    def call(self, wi, wo):
+        return ((1.0 + wi[..., 1:2]) / np.pi) * np.ones_like(wo[..., :1])
+
+    return type("Tilted", (), {"isotropic": isotropic, "__call__": call})()
+
+
+def test_a_model_that_is_not_mirror_symmetric_gets_the_whole_rule():
+    # the odd term wi_y integrates to 0: the albedo is 1 (the Lambertian rule's 3e-4)
+    a = np.asarray(bf.albedo(_tilted(False), THETA))
+    assert_allclose(a, np.ones_like(a), rtol=3e-4)
+    # declared isotropic (wrongly), the half rule counts only wi_y > 0: not 1
+    b = np.asarray(bf.albedo(_tilted(True), THETA))
+    assert np.all(b > 1.1)

@@ -85,6 +85,7 @@ class ABC(AbstractBRDF):
     )
     name: ClassVar[str] = "abc"
     channels_independent: ClassVar[bool] = True
+    isotropic: ClassVar[bool] = True
 
     @classmethod
     def low2012(cls) -> dict[str, ABC]:

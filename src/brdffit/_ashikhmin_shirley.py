@@ -63,6 +63,7 @@ class AshikhminShirley(AbstractBRDF):
     )
     name: ClassVar[str] = "ashikhmin-shirley"
     channels_independent: ClassVar[bool] = True
+    isotropic: ClassVar[bool] = True
 
     def evaluate(self, g: Geometry) -> Array:
         n = self.n

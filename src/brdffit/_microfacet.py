@@ -207,6 +207,7 @@ class _MicrofacetLobe(AbstractBRDF):
     """
 
     channels_independent: ClassVar[bool] = True
+    isotropic: ClassVar[bool] = True
 
     def __check_init__(self):
         api = type(self).__name__

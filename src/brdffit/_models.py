@@ -131,10 +131,14 @@ class AbstractBRDF(eqx.Module):
       parameter only through its entry ``c`` (true of every model here). The fitter
       then forms the Jacobian from one forward product per parameter instead of one
       per coordinate; a model that does not declare it gets plain ``jax.jacfwd``.
+    - ``isotropic``: ``f`` is unchanged when ``wi`` and ``wo`` are mirrored together in
+      a plane through the normal (true of every model here). :func:`brdffit.albedo`
+      then sums half of its nodes, twice; a model that does not declare it gets them all.
     """
 
     name: ClassVar[str] = "brdf"
     channels_independent: ClassVar[bool] = False
+    isotropic: ClassVar[bool] = False
 
     def __check_init__(self):
         # module functions, not methods: each method looked up on an equinox Module
@@ -433,6 +437,7 @@ class Lambert(AbstractBRDF):
     kd: Array = _kd()
     name: ClassVar[str] = "lambert"
     channels_independent: ClassVar[bool] = True
+    isotropic: ClassVar[bool] = True
 
     def evaluate(self, g: Geometry) -> Array:
         return _per_channel(lambda shared, kd: shared[0] + kd * _INV_PI, (g.ci * 0.0,), self.kd)
@@ -464,6 +469,7 @@ class Phong(AbstractBRDF):
     shininess: Array = _shininess()
     name: ClassVar[str] = "phong"
     channels_independent: ClassVar[bool] = True
+    isotropic: ClassVar[bool] = True
 
     def evaluate(self, g: Geometry) -> Array:
         r_dot_wo = 2.0 * g.ci * g.co - g.wi_dot_wo  # mirror of wi about z, dotted with wo
@@ -493,6 +499,7 @@ class BlinnPhong(AbstractBRDF):
     shininess: Array = _shininess()
     name: ClassVar[str] = "blinn-phong"
     channels_independent: ClassVar[bool] = True
+    isotropic: ClassVar[bool] = True
 
     def evaluate(self, g: Geometry) -> Array:
         n = self.shininess
@@ -506,6 +513,7 @@ class _CookTorranceLobe(AbstractBRDF):
     # subclasses declare m, distribution and fresnel (declared here, they would come
     # first in the dataclass field order and change the positional signature)
     channels_independent: ClassVar[bool] = True
+    isotropic: ClassVar[bool] = True
 
     def __check_init__(self):
         _choice(type(self).__name__, "distribution", self.distribution, ("beckmann", "phong"))

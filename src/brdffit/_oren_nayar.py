@@ -65,6 +65,7 @@ class OrenNayar(AbstractBRDF):
     form: str = eqx.field(static=True, default="full")
     name: ClassVar[str] = "oren-nayar"
     channels_independent: ClassVar[bool] = True
+    isotropic: ClassVar[bool] = True
 
     def __check_init__(self):
         _choice(type(self).__name__, "form", self.form, FORMS)

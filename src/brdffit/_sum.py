@@ -286,6 +286,7 @@ def sum_class(classes: tuple[type, ...]) -> type:
             "lobe_classes": classes,
             "name": name,
             "channels_independent": all(c.channels_independent for c in classes),
+            "isotropic": all(c.isotropic for c in classes),
         },
     )
 

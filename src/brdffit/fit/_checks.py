@@ -53,9 +53,9 @@ _CONTRAST = 3.0
 def energy_albedo(model, dtype) -> jax.Array:
     """The directional albedo ``(V, C)`` at :data:`ALBEDO_ANGLES_DEG` (jittable).
 
-    The coarse rule (``2 * 32^2`` nodes) costs a quarter of the fine one (``2 * 64^2``),
-    which is as much as the solve of a 1e3-sample fit; the fine rule is evaluated only
-    where the coarse albedo is within ``_COARSE_MARGIN`` of 1 (under ``vmap`` both are).
+    The coarse rule (``2 * 32^2`` nodes, half of them for an isotropic model) costs a
+    quarter of the fine one (``2 * 64^2``); the fine rule is evaluated only where the
+    coarse albedo is within ``_COARSE_MARGIN`` of 1 (under ``vmap`` both are).
     """
     angles = jnp.deg2rad(jnp.asarray(ALBEDO_ANGLES_DEG, dtype))
     coarse = albedo(model, angles, n=_COARSE_N)

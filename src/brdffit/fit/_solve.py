@@ -114,7 +114,7 @@ class Compiled:
     @staticmethod
     def _full_key(key, args) -> tuple:
         leaves, treedef = jax.tree_util.tree_flatten(args)
-        shapes = tuple((np.shape(a), str(getattr(a, "dtype", type(a)))) for a in leaves)
+        shapes = tuple((np.shape(a), getattr(a, "dtype", type(a))) for a in leaves)
         return key, treedef, shapes
 
     def call(self, key, fn, *args):
