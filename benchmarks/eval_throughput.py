@@ -783,10 +783,23 @@ def main() -> int:
     return 0
 
 
+def cpu_name() -> str:
+    """The CPU's model name and widest vector extension (from ``/proc/cpuinfo``, Linux):
+    both XLA and Dr.Jit compile for the host's CPU, so ratios move with it."""
+    try:
+        text = pathlib.Path("/proc/cpuinfo").read_text()
+    except OSError:
+        return platform.processor() or "unknown CPU"
+    name = re.search(r"^model name\s*:\s*(.+)$", text, re.M)
+    flags = set((re.search(r"^flags\s*:\s*(.+)$", text, re.M) or [None, ""])[1].split())
+    vector = next((v for v in ("avx512f", "avx2", "avx", "sse4_2") if v in flags), "none")
+    return f"{name[1].strip() if name else 'unknown CPU'} (widest vectors: {vector})"
+
+
 def _machine(loads) -> list[str]:
     lines = [
         f"- machine: `os.cpu_count()` = {os.cpu_count()}, {platform.machine()}, "
-        f"{platform.python_implementation()} {platform.python_version()}",
+        f"{cpu_name()}, {platform.python_implementation()} {platform.python_version()}",
         f"- jax {jax.__version__} ({jax.default_backend()}), numpy {np.__version__}",
     ]
     try:
