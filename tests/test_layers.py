@@ -3,7 +3,7 @@
 The layers of ``brdffit``, lowest first (a module imports only from its own layer or below):
 
 - 0: the kernels and leaves: ``_safe``, ``_frame``, ``_terms``, ``_version``, ``_atomic``, ``_aot``,
-  ``_lazy``;
+  ``_lazy``, ``_jit``;
 - 1: ``_parameters``, ``_models``, ``_registry``, ``_materials``, ``_merl_table``, ``_samples``,
   ``_ngan``, and every other top-level module not named here (``_srgb``, the public
   ``merl`` re-export module, and whatever is added later);
@@ -38,7 +38,9 @@ import pytest
 ROOT = Path(__file__).resolve().parents[1]
 
 #: Top-level modules of brdffit on layer 0; any other top-level module is on layer 1.
-LAYER_0 = frozenset({"_safe", "_frame", "_terms", "_version", "_atomic", "_aot", "_lazy"})
+LAYER_0 = frozenset(
+    {"_safe", "_frame", "_terms", "_version", "_atomic", "_aot", "_lazy", "_jit"}
+)
 #: Named layer-1 modules (for the docs; unnamed top-level modules default to this layer too).
 LAYER_1 = frozenset(
     {"_parameters", "_models", "_registry", "_materials", "_merl_table", "_samples", "_ngan"}

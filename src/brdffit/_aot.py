@@ -182,8 +182,8 @@ def cached_call(name: str, key: Any, fn: Callable, *args):
             :func:`fingerprint` of each package ``fn`` calls into that is neither its
             own nor that of an argument's type (such as ``"optimistix"``). Its ``repr``
             must name its value exactly.
-        fn: a jitted function (``jax.jit`` or ``eqx.filter_jit``); it is what runs when
-            the disk path is off or fails, and what is compiled otherwise.
+        fn: a jitted function (``jax.jit`` or :func:`brdffit._jit.filter_jit`); it is
+            what runs when the disk path is off or fails, and what is compiled otherwise.
         *args: pytrees; array leaves (jax or numpy arrays and scalars) are the compiled
             function's inputs, every other leaf is static and part of the key.
 

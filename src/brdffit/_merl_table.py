@@ -54,6 +54,7 @@ from jax import Array
 from jax.typing import ArrayLike
 
 from ._frame import dirs_to_half_diff, half_diff_to_dirs
+from ._jit import filter_jit
 from ._models import directions
 
 #: Cells along ``(theta_h, theta_d, phi_d)``.
@@ -168,7 +169,7 @@ def above_horizon(index: ArrayLike | None = None) -> np.ndarray:
     return (wi[:, 2] > 0) & (wo[:, 2] > 0)
 
 
-@eqx.filter_jit
+@filter_jit
 def _eval_model(model, wi, wo):
     return model(wi, wo)
 

@@ -38,6 +38,7 @@ from jax.typing import ArrayLike
 from jaxtyping import Float
 
 from ._frame import check_directions
+from ._jit import filter_jit
 from ._parameters import (
     Interval,
     IorFromF0,
@@ -254,7 +255,7 @@ def _traced(tree) -> bool:
 
 #: ``model(wi, wo)`` called eagerly: op by op, each primitive compiled for each new shape,
 #: it cost tens of small compilations per model and shape (select's cross-validation).
-_compiled_call = eqx.filter_jit(_call)
+_compiled_call = filter_jit(_call)
 
 
 def with_values(model: AbstractBRDF, values: dict) -> AbstractBRDF:

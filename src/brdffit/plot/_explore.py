@@ -43,10 +43,10 @@ import math
 import os
 from dataclasses import dataclass
 
-import equinox as eqx
 import jax.numpy as jnp
 import numpy as np
 
+from .._jit import filter_jit
 from .._models import AbstractBRDF, with_values
 from .._registry import model_from_dict
 from .._samples import Samples
@@ -165,7 +165,7 @@ def in_plane(theta_i: float, x: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
     return wi, wo
 
 
-@eqx.filter_jit
+@filter_jit
 def frame_arrays(model, values, wi, wo, data_wi, data_wo, data_values, used, scene, size):
     """``(slice f (S, C), sphere radiance (size, size, C), rmse (C,))`` of the model with
     ``values`` (module docstring); one compiled call per shape."""

@@ -19,10 +19,10 @@ from __future__ import annotations
 import os
 from dataclasses import dataclass
 
-import equinox as eqx
 import jax.numpy as jnp
 import numpy as np
 
+from .._jit import filter_jit
 from .._registry import model_from_dict
 from .._samples import Samples
 from ..fit import FitResult
@@ -119,7 +119,7 @@ def as_sources(sources, labels=None) -> list[Source]:
 _CHUNK = 1 << 16
 
 
-@eqx.filter_jit
+@filter_jit
 def _call(brdf, wi, wo):
     return brdf(wi, wo)
 

@@ -34,7 +34,6 @@ from __future__ import annotations
 
 import functools
 
-import equinox as eqx
 import jax
 import jax.numpy as jnp
 import numpy as np
@@ -42,6 +41,7 @@ from jax import Array, lax
 
 from .. import _aot
 from .._frame import dot, world_to_local
+from .._jit import filter_jit
 from .._safe import safe_normalize, safe_sqrt
 from ._mesh import Mesh, uv_sphere
 from ._raster import Fragments, _gather_rows, interpolate, pixel_centers, rasterize
@@ -137,7 +137,7 @@ def _fragments(mesh: Mesh, scene: Scene, size: int) -> Fragments:
     return rasterize(xy, z, w, mesh.faces, size)
 
 
-@eqx.filter_jit
+@filter_jit
 def _flat(model, mesh, scene, size, dtype):
     mesh, scene = _cast(mesh, dtype), _cast(scene, dtype)
     frags = _fragments(mesh, scene, size)
@@ -149,7 +149,7 @@ def _flat(model, mesh, scene, size, dtype):
     return jnp.where(frags.mask[..., None], out, 0.0)
 
 
-@eqx.filter_jit
+@filter_jit
 def _gouraud(model, mesh, scene, size, dtype):
     mesh, scene = _cast(mesh, dtype), _cast(scene, dtype)
     frags = _fragments(mesh, scene, size)
@@ -161,7 +161,7 @@ def _gouraud(model, mesh, scene, size, dtype):
     return interpolate(frags, mesh.faces, colour)
 
 
-@eqx.filter_jit
+@filter_jit
 def _phong(model, mesh, scene, size, dtype):
     mesh, scene = _cast(mesh, dtype), _cast(scene, dtype)
     frags = _fragments(mesh, scene, size)
@@ -176,7 +176,7 @@ def _phong(model, mesh, scene, size, dtype):
     return jnp.where(mask, out, 0.0)
 
 
-@eqx.filter_jit
+@filter_jit
 def _exact(model, sphere, scene, size, dtype):
     scene = _cast(scene, dtype)
     centre = jnp.asarray(sphere[0], dtype)
