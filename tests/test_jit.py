@@ -1,5 +1,10 @@
 """`brdffit._jit.filter_jit`: array leaves traced, other leaves static (as `eqx.filter_jit`)."""
 
+import os
+import subprocess
+import sys
+import textwrap
+
 import equinox as eqx
 import jax
 import numpy as np
@@ -68,3 +73,36 @@ def test_a_dict_of_arrays_and_static_leaves():
     f = filter_jit(lambda d, n: d["a"] * n + d["b"])
     out = f({"a": np.array([1.0, 2.0]), "b": np.array(0.5)}, 3)
     np.testing.assert_array_equal(out, [3.5, 6.5])
+
+
+def test_an_eager_call_on_pairs_sharded_over_two_devices_runs_sharded(tmp_path):
+    # the docs' recipe for using every core (docs/models.md): in a process with two host
+    # devices, model(wi, wo) on sharded directions returns the unsharded values, sharded
+    script = textwrap.dedent(
+        """
+        import sys
+        import jax
+        import numpy as np
+        from jax.sharding import NamedSharding, PartitionSpec as P
+        import brdffit as bf
+        rng = np.random.default_rng(0)
+        v = rng.normal(size=(2, 4096, 3))
+        v[..., 2] = np.abs(v[..., 2])
+        wi, wo = (x / np.linalg.norm(x, axis=-1, keepdims=True) for x in v.astype(np.float32))
+        model = bf.GGXConductor(0.2, np.array([0.18, 0.42, 1.37]), np.array([3.42, 2.35, 1.77]))
+        pairs = NamedSharding(jax.make_mesh((jax.device_count(),), ("pairs",)), P("pairs"))
+        f = model(jax.device_put(wi, pairs), jax.device_put(wo, pairs))
+        np.save(sys.argv[1], np.stack([np.asarray(f), np.asarray(model(wi, wo))]))
+        print(jax.device_count(), len(f.sharding.device_set))
+        """
+    )
+    out = tmp_path / "f.npy"
+    env = {**os.environ, "XLA_FLAGS": "--xla_force_host_platform_device_count=2"}
+    run = subprocess.run(
+        [sys.executable, "-c", script, str(out)], capture_output=True, text=True, env=env,
+        check=True,
+    )
+    assert run.stdout.split() == ["2", "2"]  # two devices, and the result on both
+    sharded, whole = np.load(out)
+    assert np.all(np.isfinite(whole)) and np.max(whole) > 0
+    np.testing.assert_allclose(sharded, whole, rtol=1e-6, atol=0)
