@@ -4,8 +4,8 @@ Array leaves of the arguments are traced; every other leaf (ints, strings, dtype
 options) is part of the compiled program's key, as with ``eqx.filter_jit``. The
 difference: ``eqx.filter_jit`` returns a marker array beside the function's outputs, and
 on the CPU that extra output changes XLA's layout assignment. A ``(N, 3)`` result was then
-computed channel-major and copied to row-major afterwards: ``model(wi, wo)`` on 4e6 pairs
-took 2.4x as long as the same function under ``jax.jit`` (benchmarks/results/notes.md).
+computed channel-major and copied to row-major afterwards, and a conductor's
+``model(wi, wo)`` took twice as long as under ``jax.jit`` (benchmarks/results/notes.md).
 """
 
 from __future__ import annotations
