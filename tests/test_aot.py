@@ -1,6 +1,7 @@
 """brdffit._aot: executables on disk match plain jit, hit across processes, never go stale."""
 
 import os
+import shutil
 import subprocess
 import sys
 import textwrap
@@ -391,3 +392,40 @@ def test_prefetch_loads_what_cached_compile_then_takes(cache):
     assert_same(program(*args()), make_fn()(*args()))
     _aot.prefetch("test.lobe", (), fn, *args(size=7))  # another shape, no file: nothing
     assert files(cache) == [] and _aot.STATS == {"hit": 1}
+
+
+def test_a_program_from_jax_s_persistent_cache_is_stored_so_that_it_runs(tmp_path):
+    """JAX's persistent cache beside ours (as the CLI sets it), and our file deleted while
+    JAX's entry stays: the next process gets the program from JAX's cache, and what it then
+    stores must run in a third process. An executable loaded from JAX's cache and
+    serialised again lost its compiled functions: the third process aborted."""
+    script = textwrap.dedent(
+        f"""
+        import jax
+        jax.config.update("jax_compilation_cache_dir", {str(tmp_path / "jax")!r})
+        jax.config.update("jax_persistent_cache_min_compile_time_secs", 0)
+        jax.config.update("jax_persistent_cache_min_entry_size_bytes", -1)
+        import numpy as np
+        import brdffit as bf
+        from brdffit import _aot
+        model = bf.GGXConductor(0.2, np.array([0.2, 0.4, 1.4]), np.array([3.4, 2.4, 1.8]))
+        img = np.asarray(bf.render(model, "exact", size=16))
+        np.save(__import__("sys").argv[1], img)
+        print(dict(_aot.STATS))
+        """
+    )
+    env = {**os.environ, "BRDFFIT_CACHE_DIR": str(tmp_path)}
+    outs = []
+    for k in range(3):
+        if k == 1:
+            shutil.rmtree(tmp_path / "aot")  # ours gone, JAX's entry kept
+        path = tmp_path / f"img{k}.npy"
+        run = subprocess.run(
+            [sys.executable, "-c", script, str(path)], capture_output=True, text=True, env=env
+        )
+        assert run.returncode == 0, run.stderr[-2000:]
+        outs.append((run.stdout.strip(), np.load(path)))
+    assert [o for o, _ in outs] == ["{'miss': 1}", "{'miss': 1}", "{'hit': 1}"]
+    for _, img in outs[1:]:
+        np.testing.assert_array_equal(img, outs[0][1])
+    assert np.max(outs[0][1]) > 0

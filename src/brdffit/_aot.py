@@ -53,6 +53,7 @@ import struct
 import sys
 import tempfile
 import threading
+import time
 from collections.abc import Callable
 from typing import Any
 
@@ -451,21 +452,59 @@ def _flat(fn, treedef, leaves, dynamic) -> Callable:
 
 
 def _compile(path, text, fn, treedef, leaves, dynamic, name):
-    """Compile ``fn`` at these arguments, write the executable, return it."""
+    """Compile ``fn`` at these arguments, write the executable, return it.
+
+    An executable that JAX loaded from its persistent cache runs, but serialised again it
+    has lost its compiled functions: a later process that ran it aborted ("Function ...
+    not found"). So the program is named after the key's digest, which gives it a key of
+    its own in JAX's cache too, and where JAX's cache answers anyway (our file deleted, its
+    entry kept) it is compiled once more under a name JAX has not seen.
+    """
     flat = _flat(fn, treedef, leaves, dynamic)
-    flat.__name__ = flat.__qualname__ = _safe(name).replace(".", "_").replace("-", "_")
+    digest = hashlib.sha256(text.encode()).hexdigest()
+    label = f"{_safe(name).replace('.', '_').replace('-', '_')}_{digest[:16]}"
     inputs = [x for x, d in zip(leaves, dynamic, strict=True) if d]
-    compiled = jax.jit(flat).lower(*inputs).compile()
+    for suffix in ("", f"_{os.getpid()}_{time.monotonic_ns()}"):
+        flat.__name__ = flat.__qualname__ = label + suffix
+        hits = _jax_cache_hits()
+        compiled = jax.jit(flat).lower(*inputs).compile()
+        fresh = _jax_cache_hits() == hits
+        if fresh:
+            break
+        _log.info("aot %s: JAX's persistent cache answered; compiling it again", name)
     hlo = compiled.as_text()
     if re.search(r'custom_call_target="[^"]*python[^"]*callback', hlo):
         # a host callback calls into this process's Python objects
         raise ValueError("the program calls back to Python")
+    if not fresh:
+        return compiled
     lapack = 'custom_call_target="lapack_' in hlo
     payload, in_tree, out_tree = serialize_executable.serialize(compiled)
     blob = pickle.dumps((payload, in_tree, out_tree, lapack), protocol=pickle.HIGHEST_PROTOCOL)
     os.makedirs(os.path.dirname(path), exist_ok=True)
     _write_atomic(path, _pack(text, blob))
     return compiled
+
+
+#: JAX persistent-cache hits in this thread (:func:`_jax_cache_hits`).
+_THREAD = threading.local()
+_LISTENING = threading.Lock()
+_LISTENER = []
+
+
+def _count_hit(event: str, **_) -> None:
+    if event == "/jax/compilation_cache/cache_hits":
+        _THREAD.hits = getattr(_THREAD, "hits", 0) + 1
+
+
+def _jax_cache_hits() -> int:
+    """How many programs this thread has had from JAX's persistent cache (a compile
+    runs in the thread that asks for it, and JAX reports each hit there)."""
+    with _LISTENING:
+        if not _LISTENER:
+            jax.monitoring.register_event_listener(_count_hit)
+            _LISTENER.append(_count_hit)
+    return getattr(_THREAD, "hits", 0)
 
 
 def _pack(text: str, blob: bytes) -> bytes:
