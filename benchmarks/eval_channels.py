@@ -55,31 +55,12 @@ def per_channel(model, wi, wo):
 
 
 def mitsuba_run(a: np.ndarray, b: np.ndarray):
-    """A blocking ``roughconductor`` eval on the pairs, or ``None`` without LLVM."""
+    """eval_throughput's blocking ``roughconductor`` eval on the pairs (gold's ``eta`` and
+    ``k``), or ``None`` without LLVM."""
     variant, _ = E.mitsuba_variant()
     if variant != "llvm_ad_rgb":
         return None
-    import drjit as dr
-    import mitsuba as mi
-
-    mi.set_variant(variant)
-    si = dr.zeros(mi.SurfaceInteraction3f, a.shape[0])
-    si.wi = mi.Vector3f(np.ascontiguousarray(b.T))  # Mitsuba's wi is brdffit's wo
-    mwo = mi.Vector3f(np.ascontiguousarray(a.T))
-    ctx = mi.BSDFContext()
-    bsdf = mi.load_dict(
-        {"type": "roughconductor", "distribution": "ggx", "alpha": E.M,
-         "eta": {"type": "rgb", "value": list(E.N_GOLD)},
-         "k": {"type": "rgb", "value": list(E.K_GOLD)}}
-    )
-
-    def run():
-        r = bsdf.eval(ctx, si, mwo)
-        dr.eval(r)
-        dr.sync_thread()
-        return r
-
-    return run
+    return E._mitsuba_runs(a, b)["ggx-conductor: Mitsuba roughconductor"]
 
 
 def main() -> int:

@@ -34,7 +34,7 @@ corrupt file, a call under a JAX transformation) falls back to calling ``fn`` it
 A file is read with :mod:`pickle`, as JAX's own executable serialisation is: the cache
 folder must be writable only by its user, like JAX's persistent cache.
 
-This module imports nothing from brdffit, so any layer may use it.
+This module imports only :mod:`brdffit._jit` from brdffit, so any layer may use it.
 """
 
 from __future__ import annotations
@@ -60,6 +60,8 @@ from typing import Any
 import jax
 import numpy as np
 from jax.experimental import serialize_executable
+
+from ._jit import is_array, rebuild
 
 __all__ = [
     "cached_call",
@@ -223,7 +225,7 @@ def cached_compile(name: str, key: Any, fn: Callable, *args) -> Callable:
     jitted and compiled the plain way (against JAX's persistent cache when that is on).
     """
     leaves, treedef = jax.tree_util.tree_flatten(args)
-    dynamic = [_is_array(x) for x in leaves]
+    dynamic = [is_array(x) for x in leaves]
     inputs = [x for x, d in zip(leaves, dynamic, strict=True) if d]
     compiled, _, _ = _resolve(name, key, fn, leaves, treedef)
     if compiled is None:
@@ -248,7 +250,7 @@ def prefetch(name: str, key: Any, fn: Callable, *args) -> None:
     folder = cache_dir()
     if folder is None or any(isinstance(x, jax.core.Tracer) for x in leaves):
         return
-    dynamic = [_is_array(x) for x in leaves]
+    dynamic = [is_array(x) for x in leaves]
     try:
         text, digest, path = _keyed(folder, name, key, fn, treedef, leaves, dynamic)
     except _Unkeyable:
@@ -289,7 +291,7 @@ def _safe(name: str) -> str:
 
 def _resolve(name, key, fn, leaves, treedef):
     """``(call, dynamic, digest)``: the executable for these arguments, or None."""
-    dynamic = [_is_array(x) for x in leaves]
+    dynamic = [is_array(x) for x in leaves]
     folder = cache_dir()
     if folder is None:
         STATS["plain"] += 1
@@ -315,7 +317,7 @@ def _resolve(name, key, fn, leaves, treedef):
     try:
         call = _load(path, text, inputs)
         if call is None:
-            call = _compile(path, text, fn, treedef, leaves, dynamic, name)
+            call = _compile(path, text, digest, fn, treedef, leaves, dynamic, name)
             STATS["miss"] += 1
         else:
             STATS["hit"] += 1
@@ -325,10 +327,6 @@ def _resolve(name, key, fn, leaves, treedef):
         call = None
     _MEMO[digest] = call
     return call, dynamic, digest
-
-
-def _is_array(x) -> bool:
-    return isinstance(x, jax.Array | np.ndarray | np.generic)
 
 
 def _traced_dtype(x) -> np.dtype:
@@ -439,19 +437,17 @@ def _initialise_lapack() -> None:
 
 def _flat(fn, treedef, leaves, dynamic) -> Callable:
     """``fn`` as a function of the array leaves only, the static ones closed over."""
-    static = [None if d else x for x, d in zip(leaves, dynamic, strict=True)]
+    fixed = [x for x, d in zip(leaves, dynamic, strict=True) if not d]
 
     def flat(*inputs):
-        it = iter(inputs)
-        full = [next(it) if d else s for s, d in zip(static, dynamic, strict=True)]
-        return fn(*jax.tree_util.tree_unflatten(treedef, full))
+        return fn(*rebuild(treedef, dynamic, inputs, fixed))
 
     target = getattr(fn, "__wrapped__", fn)
     flat.__name__ = flat.__qualname__ = getattr(target, "__name__", "fn")
     return flat
 
 
-def _compile(path, text, fn, treedef, leaves, dynamic, name):
+def _compile(path, text, digest, fn, treedef, leaves, dynamic, name):
     """Compile ``fn`` at these arguments, write the executable, return it.
 
     An executable that JAX loaded from its persistent cache runs, but serialised again it
@@ -461,7 +457,6 @@ def _compile(path, text, fn, treedef, leaves, dynamic, name):
     entry kept) it is compiled once more under a name JAX has not seen.
     """
     flat = _flat(fn, treedef, leaves, dynamic)
-    digest = hashlib.sha256(text.encode()).hexdigest()
     label = f"{_safe(name).replace('.', '_').replace('-', '_')}_{digest[:16]}"
     inputs = [x for x, d in zip(leaves, dynamic, strict=True) if d]
     for suffix in ("", f"_{os.getpid()}_{time.monotonic_ns()}"):
@@ -488,8 +483,6 @@ def _compile(path, text, fn, treedef, leaves, dynamic, name):
 
 #: JAX persistent-cache hits in this thread (:func:`_jax_cache_hits`).
 _THREAD = threading.local()
-_LISTENING = threading.Lock()
-_LISTENER = []
 
 
 def _count_hit(event: str, **_) -> None:
@@ -497,13 +490,15 @@ def _count_hit(event: str, **_) -> None:
         _THREAD.hits = getattr(_THREAD, "hits", 0) + 1
 
 
+@functools.cache
+def _listen() -> None:
+    jax.monitoring.register_event_listener(_count_hit)
+
+
 def _jax_cache_hits() -> int:
     """How many programs this thread has had from JAX's persistent cache (a compile
     runs in the thread that asks for it, and JAX reports each hit there)."""
-    with _LISTENING:
-        if not _LISTENER:
-            jax.monitoring.register_event_listener(_count_hit)
-            _LISTENER.append(_count_hit)
+    _listen()
     return getattr(_THREAD, "hits", 0)
 
 
