@@ -29,7 +29,9 @@ Each check that fails adds a :class:`~brdffit.fit._result.FitWarning` to
 
 from __future__ import annotations
 
+import functools
 import math
+from dataclasses import dataclass
 
 import jax
 import jax.numpy as jnp
@@ -77,78 +79,107 @@ def highlight_quantiles(lum: np.ndarray) -> np.ndarray:
     return np.partition(lum, kth, axis=-1)[..., kth].T
 
 
-def _at_bound(constraint, x: np.ndarray) -> np.ndarray:
-    lo, hi = constraint.lo, constraint.hi
-    if math.isfinite(lo) and math.isfinite(hi):
-        d = 1e-6 * (hi - lo)
-        return (x <= lo + d) | (x >= hi - d)
+@dataclass(frozen=True)
+class _Coords:
+    """The free coordinates of a layout, flat, as the checks read them."""
+
+    labels: tuple[str, ...]  # "kd[0]", "m", ...
+    param: tuple[int, ...]  # the index of each coordinate's parameter
+    spans: tuple[tuple[int, int], ...]  # each parameter's coordinates, [start, stop)
+    lo: np.ndarray
+    hi: np.ndarray
+    finite: np.ndarray  # the range is closed at both ends
+    slack: np.ndarray  # 1e-6 of a closed range's span
+    floor: np.ndarray  # 1e-12 of the lower end's scale (at least 1e-12)
+    upper: np.ndarray  # (p, p) the pairs i < j
+
+
+@functools.lru_cache(maxsize=64)
+def coordinates(layout) -> _Coords:
+    """The :class:`_Coords` of a :class:`~brdffit.fit._layout.Layout` (cached: the layout
+    keys the compiled solve too)."""
+    labels, param, spans, at = [], [], [], 0
+    for a, (name, shape) in enumerate(zip(layout.names, layout.shapes, strict=True)):
+        size = math.prod(shape)
+        labels += [f"{name}[{k}]" if shape else name for k in range(size)]
+        param += [a] * size
+        spans.append((at, at + size))
+        at += size
+    lo = np.asarray([layout.constraints[a].lo for a in param], np.float64)
+    hi = np.asarray([layout.constraints[a].hi for a in param], np.float64)
+    finite = np.isfinite(lo) & np.isfinite(hi)
+    slack = 1e-6 * np.where(finite, hi - lo, 0.0)
+    floor = 1e-12 * np.maximum(1.0, np.abs(lo))
+    upper = np.triu(np.ones((at, at), bool), 1)
+    return _Coords(tuple(labels), tuple(param), tuple(spans), lo, hi, finite, slack, floor, upper)
+
+
+def flags(coords: _Coords, x, stderr, rho, xp=np):
+    """``(bounded, close, large)``: the coordinates at an end of their range, the pairs
+    ``i < j`` that correlate at ``|rho| > 0.999``, and the standard errors above their
+    values (neither counts a coordinate at a bound).
+
+    ``xp`` is numpy or jax.numpy: the compiled solve computes these, the host only where
+    it computed the covariances again (see :mod:`~brdffit.fit._uncertainty`).
+    """
+    lo, hi, slack, floor = (
+        xp.asarray(a, x.dtype) for a in (coords.lo, coords.hi, coords.slack, coords.floor)
+    )
+    closed = (x <= lo + slack) | (x >= hi - slack)
     # open above: at the lower end within 1e-6 of the largest channel's distance from it
     # (a red kd of 4e-19 beside green and blue of 3e-3), or within 1e-12 absolutely
     gap = x - lo
-    return gap <= max(1e-6 * float(np.max(np.abs(gap))), 1e-12 * max(1.0, abs(lo)))
+    largest = xp.concatenate(
+        [xp.broadcast_to(xp.max(xp.abs(gap[a:b])), (b - a,)) for a, b in coords.spans]
+    )
+    bounded = xp.where(coords.finite, closed, gap <= xp.maximum(1e-6 * largest, floor))
+    free = ~bounded
+    close = (xp.abs(rho) > _RHO_MAX) & coords.upper & free[:, None] & free[None, :]
+    large = (stderr > xp.abs(x)) & free
+    return bounded, close, large
 
 
-def _indexed(name: str, shape, k: int) -> str:
-    return f"{name}[{k}]" if shape else name
+def checks(layout, x, stderr, rho, found, out: dict, data: dict) -> list:
+    """The warnings of one fit (see the module docstring).
 
-
-def checks(layout, values: dict, stderr: dict, correlation, out: dict, data: dict) -> list:
-    """The warnings of one fit (see the module docstring)."""
+    ``x`` and ``stderr`` are the free coordinates' values and standard errors, flat in
+    the layout's order, ``rho`` their correlation matrix and ``found`` their
+    :func:`flags`.
+    """
     warnings = []
     if not bool(out["converged"]):
         warnings.append(FitWarning("not-converged", str(out.get("message", "did not converge"))))
-
-    # coordinate names, in the solver's flat order
-    coords = []
-    for name, shape in zip(layout.names, layout.shapes, strict=True):
-        coords += [_indexed(name, shape, k) for k in range(math.prod(shape))]
-
-    bounded = set()
-    for name, shape, c in zip(layout.names, layout.shapes, layout.constraints, strict=True):
-        x = np.atleast_1d(np.asarray(values[name], np.float64))
-        hit = np.atleast_1d(_at_bound(c, x))
-        for k in np.flatnonzero(hit):
-            label = _indexed(name, shape, int(k))
-            bounded.add(label)
-            warnings.append(
-                FitWarning(
-                    "at-bound", f"{label} = {show(x[k])} is at an end of its range {c.describe()}"
-                )
+    coords = coordinates(layout)
+    labels = coords.labels
+    bounded, close, large = found
+    for k in np.flatnonzero(bounded) if bounded.any() else ():
+        c = layout.constraints[coords.param[k]]
+        warnings.append(
+            FitWarning(
+                "at-bound", f"{labels[k]} = {show(x[k])} is at an end of its range {c.describe()}"
             )
-
+        )
     # degeneracy: correlated pairs, and standard errors above their values
-    rho = np.asarray(correlation, np.float64)
-    pairs = [
-        (i, j)
-        for i in range(len(coords))
-        for j in range(i + 1, len(coords))
-        if abs(rho[i, j]) > _RHO_MAX and coords[i] not in bounded and coords[j] not in bounded
-    ]
-    for i, j in pairs:
+    for i, j in np.argwhere(close) if close.any() else ():
         warnings.append(
             FitWarning(
                 "degenerate",
-                f"{coords[i]} and {coords[j]} correlate at rho = "
+                f"{labels[i]} and {labels[j]} correlate at rho = "
                 f"{rho[i, j]:+.4f}: the data do not tell them apart",
             )
         )
-    for name, shape in zip(layout.names, layout.shapes, strict=True):
-        x = np.atleast_1d(np.asarray(values[name], np.float64))
-        e = np.atleast_1d(np.asarray(stderr[name], np.float64))
-        for k in np.flatnonzero(e > np.abs(x)):
-            label = _indexed(name, shape, int(k))
-            if label not in bounded:
-                warnings.append(
-                    FitWarning(
-                        "degenerate",
-                        f"{label} = {show(x[k])} has a standard error of "
-                        f"{show(e[k])}, larger than itself",
-                    )
-                )
+    for k in np.flatnonzero(large) if large.any() else ():
+        warnings.append(
+            FitWarning(
+                "degenerate",
+                f"{labels[k]} = {show(x[k])} has a standard error of "
+                f"{show(stderr[k])}, larger than itself",
+            )
+        )
 
     albedo = np.asarray(out["albedo"], np.float64)  # (V, C)
-    worst = np.unravel_index(np.argmax(albedo), albedo.shape)
-    if albedo[worst] > 1.0 + _ALBEDO_TOL:
+    if albedo.max() > 1.0 + _ALBEDO_TOL:
+        worst = np.unravel_index(np.argmax(albedo), albedo.shape)
         warnings.append(
             FitWarning(
                 "energy",
@@ -159,8 +190,8 @@ def checks(layout, values: dict, stderr: dict, correlation, out: dict, data: dic
         )
 
     # the highlight and brightness checks on the channel mean over the used samples
-    used = np.asarray(data["weight"]) > 0
-    lum = np.stack([np.asarray(out["lum"], np.float64), np.asarray(data["values"]).mean(0)])
+    used = data["weight"] > 0
+    lum = np.asarray(out["lum"], np.float64)  # (2, n): the fit's and the data's
     (med_f, med), (peak_f, peak) = highlight_quantiles(lum if used.all() else lum[:, used])
     if med > 0:
         contrast_ref = peak / med

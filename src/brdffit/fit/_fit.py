@@ -38,7 +38,7 @@ from .._quality import fit_quality, quality_subsample
 from .._registry import model_class
 from .._samples import Samples
 from .._version import __version__
-from ._checks import checks
+from ._checks import checks, coordinates, flags
 from ._guess import grid_subset, pick_starts
 from ._layout import Layout
 from ._metrics import check_metric
@@ -96,9 +96,9 @@ def _tolerances(dtype) -> tuple[float, float]:
 def _resolve_dtype(dtype, values) -> np.dtype:
     given = dtype is not None
     if dtype is None:
-        dtype = values.dtype if np.issubdtype(values.dtype, np.floating) else jnp.result_type(float)
+        dtype = values.dtype if values.dtype.kind == "f" else jnp.result_type(float)
     dtype = np.dtype(dtype)
-    if not np.issubdtype(dtype, np.floating):
+    if dtype.kind != "f":
         raise ValueError(f"`fit(dtype=...)` must be a floating dtype, got {dtype}.")
     if dtype == np.float64 and not jax.config.jax_enable_x64:
         what = "`fit(dtype=float64)`" if given else "a fit of float64 samples"
@@ -239,11 +239,20 @@ def prepare(
                 raise ValueError(f"`fit(init=...)`: {n!r} is shared by the channels, got {v}.")
             per = True
         shapes[n] = (n_ch,) if per else ()
+    # every value in its domain, then a given free start inside the open range the fit
+    # moves in (which lies in the domain: one test where it passes)
+    given = frozenset(n for n in free if n in start)
+    inside = {n for n in given if constraints[n].contains(start[n]).all()}
     for n, v in start.items():
-        if not np.all(params[n].admits(v)):
+        if n not in inside and not params[n].admits(v).all():
             raise ValueError(
                 f"`fit`: {n!r}: value {show(v)} is outside its range {params[n].describe_domain()}."
             )
+    for n in given - inside:
+        raise ValueError(
+            f"`fit(init=...)`: {n!r}: start value {show(start[n])} is outside the open "
+            f"range {constraints[n].describe()} that a fit moves in"
+        )
 
     data, n_used = _domain(samples, values, float(max_theta))
     n_free = sum(math.prod(shapes[n]) for n in free)
@@ -260,7 +269,7 @@ def prepare(
     template = with_values(
         base,
         {
-            n: np.array(np.broadcast_to(start.get(n, params[n].default), shapes[n]), dtype)
+            n: _filled(start.get(n, params[n].default), shapes[n], dtype)
             for n in params
         },
     )
@@ -271,14 +280,6 @@ def prepare(
         n_channels=n_ch,
         independent=bool(type(base).channels_independent) and n_ch > 1,
     )
-    # a given free start must lie inside the range the fit moves in
-    given = frozenset(n for n in free if n in start)
-    for n in given:
-        if not np.all(constraints[n].contains(start[n])):
-            raise ValueError(
-                f"`fit(init=...)`: {n!r}: start value {show(start[n])} is outside the open "
-                f"range {constraints[n].describe()} that a fit moves in"
-            )
     rtol, atol = _tolerances(dtype)
     config = SolveConfig(layout, metric, solver, int(max_steps), rtol, atol, energy=energy)
     return Problem(
@@ -321,14 +322,21 @@ def _domain(samples: Samples, values: np.ndarray, max_theta: float) -> tuple[dic
         weight = None if weight is None else np.compress(keep, weight)
     if weight is None:
         weight = np.ones(len(values))
-    used = weight > 0
-    n_used = int(np.count_nonzero(used))
-    if n_used > 0 and not np.any(values if n_used == len(used) else values[used]):
+        n_used = len(values)
+    else:
+        n_used = int(np.count_nonzero(weight > 0))
+    if n_used > 0 and not (values if n_used == len(values) else values[weight > 0]).any():
         raise ValueError(
             "`fit(samples)`: every value in the fit domain is zero; there is nothing to fit."
         )
     data = {"wi": wi, "wo": wo, "values": np.ascontiguousarray(values.T), "weight": weight}
     return data, n_used
+
+
+def _filled(value, shape: tuple, dtype) -> np.ndarray:
+    """A new array of ``shape`` and ``dtype`` holding ``value`` (broadcast)."""
+    a = np.array(value, dtype)
+    return a if a.shape == shape else np.array(np.broadcast_to(a, shape))
 
 
 def _inside(constraint, x: np.ndarray) -> np.ndarray:
@@ -347,8 +355,11 @@ def start_points(problem: Problem, guessed) -> np.ndarray:
     layout = problem.config.layout
     template = problem.template
     held = _method(template, "values")()
-    if guessed is None:  # every free start given
-        return layout.to_unconstrained(held)[None].astype(problem.dtype)
+    if guessed is None:  # every free start given, and inside its range (prepare)
+        u = layout.to_unconstrained(held, check=False)
+        if not np.isfinite(u).all():  # a start that the fit's dtype rounds onto a bound
+            layout.to_unconstrained(held)  # raises, naming it
+        return u[None].astype(problem.dtype)
     grid, scores, solved, gridded = guessed
     chosen = pick_starts(grid, scores, gridded, problem.multistart)
     rows = []
@@ -376,12 +387,13 @@ def _guess_plan(problem: Problem) -> tuple[tuple[str, ...], tuple[str, ...]] | N
     return (linear, gridded) if linear or gridded else None
 
 
-def guess(problem: Problem):
+def guess(problem: Problem, plan=()):
     """``(grid, scores, solved, gridded)`` of the initial guess, or ``None`` if not needed.
 
-    Returns the compile time as well: ``(guessed, compile_seconds)``.
+    Returns the compile time as well: ``(guessed, compile_seconds)``. ``plan``: the
+    problem's :func:`_guess_plan`, where the caller has it.
     """
-    plan = _guess_plan(problem)
+    plan = _guess_plan(problem) if plan == () else plan
     if plan is None:
         return None, 0.0
     linear, gridded = plan
@@ -405,12 +417,14 @@ def solve_problem(problem: Problem) -> tuple[dict, float]:
     with precision(problem.dtype):
         # the solve's program loads from the disk cache while the guess runs; its starts
         # are `multistart` rows unless the guess's grid has fewer points
-        n_starts = 1 if _guess_plan(problem) is None else problem.multistart
+        plan = _guess_plan(problem)
+        n_starts = 1 if plan is None else problem.multistart
         like = np.zeros((n_starts, problem.config.layout.size), problem.dtype)
-        PROGRAMS.prefetch(key, fn, like, problem.template, problem.data)
-        guessed, seconds = guess(problem)
+        full = PROGRAMS.prefetch(key, fn, like, problem.template, problem.data)
+        guessed, seconds = guess(problem, plan)
         y0s = start_points(problem, guessed)
-        out, more = PROGRAMS.call(key, fn, y0s, problem.template, problem.data)
+        full = full if y0s.shape == like.shape else None
+        out, more = PROGRAMS.call(key, fn, y0s, problem.template, problem.data, full=full)
         return to_host(out), seconds + more
 
 
@@ -421,24 +435,28 @@ def _message(code, converged: bool) -> str:
 def make_result(problem: Problem, out: dict, seconds: float, compile_seconds: float):
     """A :class:`FitResult` from the host outputs of one compiled solve."""
     layout = problem.config.layout
-    cov_s, cov_c = covariances(out["rss"], out["jtj"], out["meat"], out["transform"], out["n_res"])
-    flat = {
-        "values": out["values"],
-        "stderr_sandwich": np.sqrt(np.abs(np.diag(cov_s))),
-        "stderr_classic": np.sqrt(np.abs(np.diag(cov_c))),
-    }
-    rows = {k: layout.unravel(np.asarray(v, np.float64)) for k, v in flat.items()}
-    template = problem.template
-    model = with_values(template, rows["values"])
-    model = with_values(model, _method(model, "values")())  # every leaf float64 numpy
-    values = _method(model, "values")()
+    coords = np.array(out["coords"], np.float64)  # (3, p): values, sandwich, classic
+    rho = np.asarray(out["correlation"], np.float64)
+    found = out["flags"][:, 0], out["flags"][:, 2:], out["flags"][:, 1]  # see checks.flags
+    if not np.isfinite(coords).all():  # the compiled factor failed: numpy's, or a pseudo-inverse
+        cov_s, cov_c = covariances(
+            out["rss"], out["jtj"], out["meat"], out["transform"], out["n_res"]
+        )
+        coords[1:] = np.sqrt(np.abs(np.stack([cov_s.diagonal(), cov_c.diagonal()])))
+        rho = correlation(cov_s)
+        found = flags(coordinates(layout), coords[0], coords[1], rho)
+    x, stderr = coords[0], coords[1]
+    rows = layout.unravel(coords)  # name -> (3, *shape)
+    values = _method(problem.template, "values")()  # float64, the fixed ones at their value
+    values.update({n: r[0, ...] for n, r in rows.items()})
+    model = with_values(problem.template, values)
     zeros = {n: np.zeros(np.shape(values[n])) for n in problem.fixed}
-    sandwich = {**rows["stderr_sandwich"], **zeros}
-    classic = {**rows["stderr_classic"], **zeros}
+    sandwich = {**{n: r[1, ...] for n, r in rows.items()}, **zeros}
+    classic = {**{n: r[2, ...] for n, r in rows.items()}, **zeros}
     converged = bool(out["converged"])
     message = _message(out["result"], converged)
-    rho = correlation(cov_s)
-    warnings = checks(layout, values, sandwich, rho, {**out, "message": message}, problem.data)
+    out = {**out, "message": message}
+    warnings = checks(layout, x, stderr, rho, found, out, problem.data)
     return FitResult(
         model=model,
         stderr=sandwich if problem.covariance == "sandwich" else classic,

@@ -75,16 +75,19 @@ class Layout:
         phys = self.physical(v)
         return jnp.concatenate([jnp.ravel(phys[n]) for n in self.names])
 
-    def to_unconstrained(self, values: dict) -> np.ndarray:
+    def to_unconstrained(self, values: dict, check: bool = True) -> np.ndarray:
         """The flat unconstrained vector of physical ``values`` (host, float64).
 
         Raises ``ValueError`` naming the parameter and its range if a value is outside
-        the open range that the transform reaches.
+        the open range that the transform reaches (``check=False``: the caller has
+        tested that).
         """
         parts = []
         for name, shape, c in zip(self.names, self.shapes, self.constraints, strict=True):
-            x = np.broadcast_to(np.asarray(values[name], np.float64), shape)
-            if not np.all(c.contains(x)):
+            x = np.asarray(values[name], np.float64)
+            if x.shape != shape:
+                x = np.broadcast_to(x, shape)
+            if check and not c.contains(x).all():
                 raise ValueError(
                     f"{name!r}: start value {show(x)} is outside the open range "
                     f"{c.describe()} that a fit moves in"

@@ -12,11 +12,12 @@ import jax.numpy as jnp
 import lineax as lx
 import optimistix as optx
 
-from ._checks import energy_albedo
+from ._checks import coordinates, energy_albedo, flags
 from ._normal import channel_normal
 from ._residual import model_values, residual_fn
 from ._solve import SolveConfig
-from ._solver import LevenbergMarquardt
+from ._solver import LevenbergMarquardt, cholesky_solve
+from ._uncertainty import correlation, physical
 
 
 def make_solver(config: SolveConfig, budget=None):
@@ -125,17 +126,32 @@ def _summary(config, y, r, lin, template, data, result, steps, cost, costs) -> d
     rmse = jnp.sqrt(jnp.sum(jnp.where(used, (f - data["values"]) ** 2, 0.0), 1) / count)
     rr = r.reshape(f.shape[0], -1)[:, : f.shape[1]]  # the data's rows (no energy rows)
     rmse_metric = jnp.sqrt(jnp.sum(rr * rr, 1) / count) * data["scale"]
+
+    # the covariances (see _uncertainty; NaN where the factor of the Jacobi-scaled J^T J
+    # fails, and the host computes them again) and the checks' tests on them
+    values, transform = layout.flat_physical(y), jax.jacfwd(layout.flat_physical)(y)
+    rss, n_res = jnp.sum(rr * rr), jnp.sum(data["weight"] > 0) * data["values"].shape[0]
+    outer = jnp.sqrt(jnp.diagonal(jtj))[:, None] * jnp.sqrt(jnp.diagonal(jtj))
+    bread = cholesky_solve(jtj / outer, jnp.eye(p, dtype=jtj.dtype)) / outer
+    cov_s, cov_c = physical(bread, meat, transform, rss, n_res, jnp)
+    stderr = jnp.sqrt(jnp.abs(jnp.stack([jnp.diagonal(cov_s), jnp.diagonal(cov_c)])))
+    rho = correlation(cov_s, jnp)
+    bounded, close, large = flags(coordinates(layout), values, stderr[0], rho, jnp)
     return {
-        "lum": jnp.mean(f, 0),  # the fit's channel mean at the samples, for the checks
+        # the fit's and the data's channel means at the samples, for the checks
+        "lum": jnp.stack([jnp.mean(f, 0), jnp.mean(data["values"], 0)]),
         "albedo": energy_albedo(layout.model(y, template), f.dtype),
-        "y": y,
-        "values": layout.flat_physical(y),
-        # the covariances' pieces, for the host (see _uncertainty)
+        # (3, p): the free coordinates' values and standard errors (sandwich, classic)
+        "coords": jnp.concatenate([values[None], stderr]),
+        "correlation": rho,
+        # (p, 2 + p): the checks' flags, bounded and large, then close
+        "flags": jnp.concatenate([bounded[:, None], large[:, None], close], 1),
+        # the pieces the host computes the covariances from where the factor failed
         "jtj": jtj,
         "meat": meat,
-        "transform": jax.jacfwd(layout.flat_physical)(y),
-        "rss": jnp.sum(rr * rr),
-        "n_res": jnp.sum(data["weight"] > 0) * data["values"].shape[0],
+        "transform": transform,
+        "rss": rss,
+        "n_res": n_res,
         "rmse": rmse,
         "rmse_metric": rmse_metric,
         "cost": cost * data["scale"] ** 2,

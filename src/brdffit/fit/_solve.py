@@ -63,6 +63,7 @@ class SolveConfig:
     energy: str = "free"
 
 
+@functools.lru_cache(maxsize=64)
 def solve_fn(config: SolveConfig):
     """``f(y0s, template, data) -> outputs`` (jittable; ``data["scale"]`` added inside)."""
     return with_scale(config.metric, functools.partial(_traced_solve, config))
@@ -117,8 +118,10 @@ class Compiled:
         shapes = tuple((np.shape(a), getattr(a, "dtype", type(a))) for a in leaves)
         return key, treedef, shapes
 
-    def call(self, key, fn, *args):
-        full = self._full_key(key, args)
+    def call(self, key, fn, *args, full=None):
+        """``(outputs, compile_seconds)``; ``full``: the key :meth:`prefetch` returned for
+        arguments of the same shapes, if any."""
+        full = self._full_key(key, args) if full is None else full
         seconds = 0.0
         with self._lock:
             program = self._programs.get(full)
@@ -136,11 +139,16 @@ class Compiled:
                         self._programs[full] = program
         return program(*args), seconds
 
-    def prefetch(self, key, fn, *args) -> None:
+    def prefetch(self, key, fn, *args) -> tuple:
         """Start loading, in a thread, the stored program that ``call(key, fn, *args)``
-        will need, if it is not compiled here yet (:func:`brdffit._aot.prefetch`)."""
-        if self._full_key(key, args) not in self._programs:
+        will need, if it is not compiled here yet (:func:`brdffit._aot.prefetch`).
+
+        Returns the program's key in this cache, for :meth:`call`.
+        """
+        full = self._full_key(key, args)
+        if full not in self._programs:
             prefetch("fit", (repr(key), *_FINGERPRINTS), fn, *args)
+        return full
 
     def __len__(self) -> int:
         return len(self._programs)
@@ -155,4 +163,6 @@ PROGRAMS = Compiled()
 
 def to_host(tree):
     """``tree`` with its JAX arrays as numpy arrays (one transfer per leaf)."""
+    if isinstance(tree, dict):  # a solve's outputs: a flat dict
+        return {k: np.asarray(v) for k, v in tree.items()}
     return jax.tree_util.tree_map(np.asarray, tree)

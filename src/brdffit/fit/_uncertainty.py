@@ -26,9 +26,11 @@ fails (a parameter that no residual depends on, such as the ``kd`` of a channel 
 zero everywhere) is the pseudo-inverse used instead, and that parameter's standard
 error is then 0, not a failure: read it as undetermined.
 
-The ``p x p`` algebra runs on the host in numpy, from the compiled solve's ``J^T J``
-and ``J^T diag(r^2) J``: in the compiled program the pseudo-inverse's branch alone
-doubled the compile time of a fit.
+The compiled solve computes both forms, with the factor of the Jacobi-scaled
+``J^T J`` (:func:`~brdffit.fit._solver.cholesky_solve`, so the program calls no
+LAPACK); the host computes them again here, in float64 numpy, only where that factor
+failed: the pseudo-inverse's branch in the compiled program alone doubled the compile
+time of a fit.
 """
 
 from __future__ import annotations
@@ -58,18 +60,23 @@ def covariances(rss: float, jtj, meat, transform_jac, n_res: int):
         n_res: number of residuals that carry weight (padding excluded).
     """
     jtj, meat, t = (np.asarray(a, np.float64) for a in (jtj, meat, transform_jac))
-    if not (np.all(np.isfinite(jtj)) and np.all(np.isfinite(meat))):
+    if not (np.isfinite(jtj).all() and np.isfinite(meat).all()):
         nan = np.full((t.shape[0], t.shape[0]), np.nan)
         return nan, nan
-    bread = inverse(jtj)
-    cov_sandwich = bread @ meat @ bread
-    p = jtj.shape[0]
-    cov_classic = bread * (float(rss) / max(int(n_res) - p, 1))
-    return t @ cov_sandwich @ t.T, t @ cov_classic @ t.T
+    return physical(inverse(jtj), meat, t, float(rss), int(n_res), np)
 
 
-def correlation(cov: np.ndarray) -> np.ndarray:
+def physical(bread, meat, t, rss, n_res, xp):
+    """Both covariances in physical units from ``bread = (J^T J)^{-1}`` (``xp``: numpy or
+    jax.numpy, for the host and the compiled solve)."""
+    p = bread.shape[0]
+    dof = xp.maximum(n_res - p, 1)
+    cov_classic = bread * (rss / xp.asarray(dof, bread.dtype))
+    return t @ (bread @ meat @ bread) @ t.T, t @ cov_classic @ t.T
+
+
+def correlation(cov, xp=np):
     """The correlation matrix of a covariance (0 where a variance is 0)."""
-    d = np.sqrt(np.abs(np.diag(cov)))
-    inv = np.divide(1.0, d, out=np.zeros_like(d), where=d > 0)
-    return cov * inv[:, None] * inv[None, :]
+    d = xp.sqrt(xp.abs(xp.diagonal(cov)))
+    inv = 1.0 / xp.where(d > 0, d, xp.inf)
+    return cov * inv[:, None] * inv
