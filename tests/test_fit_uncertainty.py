@@ -90,3 +90,36 @@ def test_sandwich_covers_the_truth_under_multiplicative_noise():
 
 def res_names():
     return ["kd", "ks", "m", "eta"]
+
+
+def test_parameters_no_residual_depends_on_get_a_standard_error_of_zero():
+    # with ks held at 0, m and eta move nothing: their columns of J are zero, the factor
+    # of J^T J fails in the compiled solve, and the host's pseudo-inverse reports them as
+    # undetermined (0) while kd keeps the standard error of a Lambert fit of the same data
+    table = data_synth.synthesize(
+        brdffit.Lambert(kd=[0.2, 0.4, 0.6]),
+        data_synth.half_vector_dense(2000, seed=0),
+        noise=0.02,
+        seed=0,
+    )
+    lam = brdffit.fit(table, "lambert", multistart=1)
+    for dtype, rtol in ((np.float64, 1e-9), (np.float32, 1e-3)):
+        res = brdffit.fit(
+            table,
+            "cook-torrance",
+            fixed={"ks": 0.0},
+            init={"m": 0.3, "eta": 1.5},
+            multistart=1,
+            dtype=dtype,
+        )
+        for se in (res.stderr_sandwich, res.stderr_classic):
+            assert se["m"] == 0.0 and se["eta"] == 0.0
+        # (the classic form's degrees of freedom count the two undetermined coordinates)
+        np.testing.assert_allclose(res.stderr_sandwich["kd"], lam.stderr_sandwich["kd"], rtol=rtol)
+        dof = res.n_samples * 3 - np.array([3, 5])
+        np.testing.assert_allclose(
+            res.stderr_classic["kd"],
+            lam.stderr_classic["kd"] * np.sqrt(dof[0] / dof[1]),
+            rtol=rtol,
+        )
+        assert np.all(np.isfinite(res.correlation))
