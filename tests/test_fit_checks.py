@@ -172,13 +172,14 @@ def test_energy_conserve_holds_the_albedo_at_one():
 )
 def test_energy_albedo_is_the_coarse_or_the_fine_rule(model, rule):
     """The energy check gives brdffit.albedo's value of the rule it picks: the coarse one
-    far below 1, the fine one near 1 (an internal invariant of fit/_checks)."""
-    import jax.numpy as jnp
-
+    far below 1, the fine one near 1 (an internal invariant of fit/_checks). The fit
+    computes it in float32: within 2e-5 of the float64 rule, a hundredth of the check's
+    tolerance of 2e-3."""
     from brdffit.fit._checks import ALBEDO_ANGLES_DEG, energy_albedo
 
-    got = np.asarray(energy_albedo(model, jnp.float64))
+    got = np.asarray(energy_albedo(model))
+    assert got.dtype == np.float32
     want = np.asarray(bf.albedo(model, np.deg2rad(ALBEDO_ANGLES_DEG), n=rule))
-    np.testing.assert_allclose(got, want, rtol=1e-13)
+    np.testing.assert_allclose(got, want, rtol=0, atol=2e-5)
     other = np.asarray(bf.albedo(model, np.deg2rad(ALBEDO_ANGLES_DEG), n=96 - rule))
-    assert np.max(np.abs(got - other)) > 1e-9  # the two rules differ: the pick is tested
+    assert np.max(np.abs(got - other)) > 1e-3  # the two rules differ: the pick is tested

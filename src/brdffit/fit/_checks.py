@@ -52,12 +52,14 @@ _RHO_MAX = 0.999
 _CONTRAST = 3.0
 
 
-def energy_albedo(model, dtype) -> jax.Array:
+def energy_albedo(model, dtype=jnp.float32) -> jax.Array:
     """The directional albedo ``(V, C)`` at :data:`ALBEDO_ANGLES_DEG` (jittable).
 
     The coarse rule (``2 * 32^2`` nodes, half of them for an isotropic model) costs a
     quarter of the fine one (``2 * 64^2``); the fine rule is evaluated only where the
-    coarse albedo is within ``_COARSE_MARGIN`` of 1 (under ``vmap`` both are).
+    coarse albedo is within ``_COARSE_MARGIN`` of 1 (under ``vmap`` both are). The fit
+    computes it in float32 whatever its own dtype: the check's tolerance, 2e-3, is
+    far above float32's rounding, and the sum costs less than in float64.
     """
     angles = jnp.deg2rad(jnp.asarray(ALBEDO_ANGLES_DEG, dtype))
     coarse = albedo(model, angles, n=_COARSE_N)

@@ -299,7 +299,7 @@ def prepare(
 
 def _domain(samples: Samples, values: np.ndarray, max_theta: float) -> tuple[dict, int]:
     """The fit domain's arrays (``values`` channel-major) and its count of used samples."""
-    if not np.isfinite(values).all():
+    if not math.isfinite(values.sum()):  # NaN or Inf, or finite values that overflow
         nan = np.isnan(values)
         if nan.any():
             row = int(np.argwhere(nan)[0, 0])
@@ -307,8 +307,9 @@ def _domain(samples: Samples, values: np.ndarray, max_theta: float) -> tuple[dic
                 f"`fit(samples)`: values hold {int(nan.sum())} NaN (first at sample {row}); "
                 "mask invalid cells with Samples.select before fitting."
             )
-        row = int(np.argwhere(~np.isfinite(values))[0, 0])
-        raise ValueError(f"`fit(samples)`: values hold Inf (first at sample {row}).")
+        if not np.isfinite(values).all():
+            row = int(np.argwhere(~np.isfinite(values))[0, 0])
+            raise ValueError(f"`fit(samples)`: values hold Inf (first at sample {row}).")
     weight = None if samples.weight is None else np.asarray(samples.weight, np.float64)
     if weight is not None and not (np.all(np.isfinite(weight)) and np.all(weight >= 0)):
         raise ValueError("`fit(samples)`: weights must be finite and >= 0.")
@@ -447,12 +448,13 @@ def make_result(problem: Problem, out: dict, seconds: float, compile_seconds: fl
         found = flags(coordinates(layout), coords[0], coords[1], rho)
     x, stderr = coords[0], coords[1]
     rows = layout.unravel(coords)  # name -> (3, *shape)
-    values = _method(problem.template, "values")()  # float64, the fixed ones at their value
-    values.update({n: r[0, ...] for n, r in rows.items()})
-    model = with_values(problem.template, values)
-    zeros = {n: np.zeros(np.shape(values[n])) for n in problem.fixed}
-    sandwich = {**{n: r[1, ...] for n, r in rows.items()}, **zeros}
-    classic = {**{n: r[2, ...] for n, r in rows.items()}, **zeros}
+    # float64 values: the free ones from the solve, the fixed ones at their value
+    get = _method(problem.template, "get")
+    held = {n: np.asarray(get(n), np.float64) for n in problem.fixed}
+    model = with_values(problem.template, {**{n: r[0] for n, r in rows.items()}, **held})
+    zeros = {n: np.zeros(v.shape) for n, v in held.items()}
+    sandwich = {**{n: r[1] for n, r in rows.items()}, **zeros}
+    classic = {**{n: r[2] for n, r in rows.items()}, **zeros}
     converged = bool(out["converged"])
     message = _message(out["result"], converged)
     out = {**out, "message": message}

@@ -140,7 +140,7 @@ def _summary(config, y, r, lin, template, data, result, steps, cost, costs) -> d
     return {
         # the fit's and the data's channel means at the samples, for the checks
         "lum": jnp.stack([jnp.mean(f, 0), jnp.mean(data["values"], 0)]),
-        "albedo": energy_albedo(layout.model(y, template), f.dtype),
+        "albedo": energy_albedo(layout.model(y, template)),
         # (3, p): the free coordinates' values and standard errors (sandwich, classic)
         "coords": jnp.concatenate([values[None], stderr]),
         "correlation": rho,
