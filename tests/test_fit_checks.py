@@ -183,3 +183,17 @@ def test_energy_albedo_is_the_coarse_or_the_fine_rule(model, rule):
     np.testing.assert_allclose(got, want, rtol=0, atol=2e-5)
     other = np.asarray(bf.albedo(model, np.deg2rad(ALBEDO_ANGLES_DEG), n=96 - rule))
     assert np.max(np.abs(got - other)) > 1e-3  # the two rules differ: the pick is tested
+
+
+@pytest.mark.parametrize("n", [1, 2, 7, 1000, 100_000])
+def test_highlight_quantiles_are_numpys_lower_quantiles(n):
+    """The highlight checks' median and 99.9th percentile per row equal
+    ``numpy.quantile(..., method="lower")`` (an internal invariant of fit/_checks: the
+    two partitions it uses must select the same order statistics)."""
+    from brdffit.fit._checks import highlight_quantiles
+
+    rng = np.random.default_rng(n)
+    lum = rng.lognormal(size=(2, n))
+    lum[1, : n // 3] = lum[1, 0]  # ties, as a table of many equal values has
+    want = np.quantile(lum, [0.5, 0.999], axis=-1, method="lower")
+    np.testing.assert_array_equal(highlight_quantiles(lum), want)

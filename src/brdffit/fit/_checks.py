@@ -74,11 +74,13 @@ def highlight_quantiles(lum: np.ndarray) -> np.ndarray:
     """The median and the 99.9th percentile of each row of ``lum`` (``(R, n)`` -> ``(2, R)``).
 
     The order statistics at ``q (n - 1)`` rounded down (numpy's ``method="lower"``), from
-    one partition of each row.
+    one sort of each row: on the fits' rows numpy's (vectorised) sort took 0.4-0.6 ms at
+    8e4 samples where its partition at the two ranks took 1.2-1.6 ms, and a partition's
+    time depends on the order of the data (benchmarks/results/notes.md).
     """
     n = lum.shape[-1]
-    kth = [int(q * (n - 1)) for q in (0.5, 0.999)]
-    return np.partition(lum, kth, axis=-1)[..., kth].T
+    ranks = [int(0.5 * (n - 1)), int(0.999 * (n - 1))]
+    return np.sort(lum, axis=-1)[..., ranks].T
 
 
 @dataclass(frozen=True)
@@ -141,12 +143,13 @@ def flags(coords: _Coords, x, stderr, rho, xp=np):
     return bounded, close, large
 
 
-def checks(layout, x, stderr, rho, found, out: dict, data: dict) -> list:
+def checks(layout, x, stderr, rho, found, out: dict, weight) -> list:
     """The warnings of one fit (see the module docstring).
 
     ``x`` and ``stderr`` are the free coordinates' values and standard errors, flat in
     the layout's order, ``rho`` their correlation matrix and ``found`` their
-    :func:`flags`.
+    :func:`flags`; ``weight`` the samples' weights, or ``None`` where every sample is
+    used.
     """
     warnings = []
     if not bool(out["converged"]):
@@ -192,9 +195,9 @@ def checks(layout, x, stderr, rho, found, out: dict, data: dict) -> list:
         )
 
     # the highlight and brightness checks on the channel mean over the used samples
-    used = data["weight"] > 0
     lum = np.asarray(out["lum"], np.float64)  # (2, n): the fit's and the data's
-    (med_f, med), (peak_f, peak) = highlight_quantiles(lum if used.all() else lum[:, used])
+    lum = lum if weight is None else lum[:, weight > 0]
+    (med_f, med), (peak_f, peak) = highlight_quantiles(lum)
     if med > 0:
         contrast_ref = peak / med
         contrast_f = peak_f / med_f if med_f > 0 else 0.0

@@ -458,7 +458,9 @@ def make_result(problem: Problem, out: dict, seconds: float, compile_seconds: fl
     converged = bool(out["converged"])
     message = _message(out["result"], converged)
     out = {**out, "message": message}
-    warnings = checks(layout, x, stderr, rho, found, out, problem.data)
+    weight = problem.data["weight"]
+    every = problem.n_samples == weight.shape[0]  # no sample of weight 0
+    warnings = checks(layout, x, stderr, rho, found, out, None if every else weight)
     return FitResult(
         model=model,
         stderr=sandwich if problem.covariance == "sandwich" else classic,
