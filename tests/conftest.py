@@ -37,11 +37,12 @@ TYPECHECKED = (
 install_import_hook(TYPECHECKED, "beartype.beartype")  # before brdffit is imported
 
 jax.config.update("jax_enable_x64", True)
-# Strict dtype promotion: a float32/float64 or int/float mix in the code is an error.
-# Rank promotion stays numpy's: the models' API broadcasts per-channel parameters (C,)
-# against batches (..., 1) by design, as a model written in a plugin may; the fitter's
-# and renderer's internals are written with explicit ranks all the same.
+# Strict promotion: a float32/float64 or int/float mix, or an operation between arrays of
+# different ranks (numpy's implicit (C,) against (..., C)), is an error in the code under
+# test. The public kernels broadcast their arguments explicitly, so a user's call with
+# numpy-style shapes still works under it.
 jax.config.update("jax_numpy_dtype_promotion", "strict")
+jax.config.update("jax_numpy_rank_promotion", "raise")
 # computations inline, as the CLI runs them (brdffit.cli.configure_jax)
 jax.config.update("jax_cpu_enable_async_dispatch", False)
 

@@ -45,7 +45,9 @@ class GaussLobe(bf.AbstractBRDF):
         mu = 2.0 * g.ci * g.co - g.wi_dot_wo  # the mirror of wi about z, dotted with wo
         k = 1.0 / (self.width * self.width)
         lobe = k * jnp.exp(k * (mu - 1.0)) / (2.0 * jnp.pi * (1.0 - jnp.exp(-2.0 * k)))
-        return self.kd / jnp.pi + self.ks * lobe[..., None]
+        lobe = lobe[..., None]  # (..., 1); the channels (C,) as (1, ..., 1, C): equal ranks
+        kd, ks = (jnp.reshape(p, (1,) * (lobe.ndim - 1) + (-1,)) for p in (self.kd, self.ks))
+        return kd / jnp.pi + ks * lobe
 
 
 TRUTH = GaussLobe(kd=np.array([0.2, 0.3, 0.1]), ks=np.array([0.5, 0.4, 0.3]), width=0.15)

@@ -254,7 +254,7 @@ def test_jacfwd_agrees_with_central_differences():
         out = {}
         for name, x in xs.items():
             steps = h * jnp.eye(x.size)
-            shifted = jax.vmap(fns[name])(jnp.concatenate([x + steps, x - steps]))
+            shifted = jax.vmap(fns[name])(jnp.concatenate([x[None] + steps, x[None] - steps]))
             out[name] = jax.jacfwd(fns[name])(x), shifted
         return out
 

@@ -38,8 +38,10 @@ _INV_SQRT_PI = 1.0 / math.sqrt(math.pi)
 
 
 def _asfloat(*xs):
+    """``xs`` as arrays of their common float dtype, broadcast to one shape (so that the
+    kernels run under JAX's ``jax_numpy_rank_promotion="raise"`` too)."""
     dtype = float_dtype(*xs)
-    return [jnp.asarray(x, dtype) for x in xs]
+    return jnp.broadcast_arrays(*(jnp.asarray(x, dtype) for x in xs))
 
 
 def _clip01(x: Array) -> Array:

@@ -131,7 +131,8 @@ def _summary(config, y, r, lin, template, data, result, steps, cost, costs) -> d
     # fails, and the host computes them again) and the checks' tests on them
     values, transform = layout.flat_physical(y), jax.jacfwd(layout.flat_physical)(y)
     rss, n_res = jnp.sum(rr * rr), jnp.sum(data["weight"] > 0) * data["values"].shape[0]
-    outer = jnp.sqrt(jnp.diagonal(jtj))[:, None] * jnp.sqrt(jnp.diagonal(jtj))
+    scale = jnp.sqrt(jnp.diagonal(jtj))
+    outer = scale[:, None] * scale[None, :]
     bread = cholesky_solve(jtj / outer, jnp.eye(p, dtype=jtj.dtype)) / outer
     cov_s, cov_c = physical(bread, meat, transform, rss, n_res, jnp)
     stderr = jnp.sqrt(jnp.abs(jnp.stack([jnp.diagonal(cov_s), jnp.diagonal(cov_c)])))

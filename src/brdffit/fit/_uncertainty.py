@@ -79,4 +79,4 @@ def correlation(cov, xp=np):
     """The correlation matrix of a covariance (0 where a variance is 0)."""
     d = xp.sqrt(xp.abs(xp.diagonal(cov)))
     inv = 1.0 / xp.where(d > 0, d, xp.inf)
-    return cov * inv[:, None] * inv
+    return cov * inv[:, None] * inv[None, :]

@@ -72,7 +72,8 @@ def surface_radiance(model, p: Array, n: Array, wo: Array, scene: Scene) -> Arra
         term = f * e * cos_i[..., None]
         total = term if total is None else total + term
     if scene.ambient is not None:
-        total = total + scene.ambient.radiance(total.dtype)
+        ambient = scene.ambient.radiance(total.dtype)  # (C',) against (..., C)
+        total = total + ambient.reshape((1,) * (total.ndim - 1) + ambient.shape)
     return total
 
 
