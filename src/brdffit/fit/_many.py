@@ -4,9 +4,10 @@
   program, one table per worker thread, one worker per core. Tables are padded with
   zero-weight rows to the call's largest, so one compiled program serves them all.
 - **Batched** (the default on an accelerator, or ``batched=True``): chunks of tables are
-  solved by one program vmapped over the tables. On a CPU this ran slower per table
-  than the loop (benchmarks/results/fit_acceptance.md): a vmapped while-loop runs
-  every table until the slowest one stops, and a batch's Jacobians leave the cache.
+  solved by one program vmapped over the tables. On a CPU this ran slower than the loop
+  (86 tables of 20k samples: 9.3-9.5 s vmapped in pairs against 8.6 s on the loop,
+  benchmarks/results/fit_acceptance.md): a vmapped while-loop runs every table until
+  the slowest one stops, and a batch's Jacobians leave the cache.
 """
 
 from __future__ import annotations
