@@ -188,8 +188,8 @@ def test_energy_albedo_is_the_coarse_or_the_fine_rule(model, rule):
 @pytest.mark.parametrize("n", [1, 2, 7, 1000, 100_000])
 def test_highlight_quantiles_are_numpys_lower_quantiles(n):
     """The highlight checks' median and 99.9th percentile per row equal
-    ``numpy.quantile(..., method="lower")`` (an internal invariant of fit/_checks: the
-    two partitions it uses must select the same order statistics)."""
+    ``numpy.quantile(..., method="lower")`` (an internal invariant of fit/_checks: its
+    sort must select the same order statistics)."""
     from brdffit.fit._checks import highlight_quantiles
 
     rng = np.random.default_rng(n)

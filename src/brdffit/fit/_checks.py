@@ -74,9 +74,8 @@ def highlight_quantiles(lum: np.ndarray) -> np.ndarray:
     """The median and the 99.9th percentile of each row of ``lum`` (``(R, n)`` -> ``(2, R)``).
 
     The order statistics at ``q (n - 1)`` rounded down (numpy's ``method="lower"``), from
-    one sort of each row: on the fits' rows numpy's (vectorised) sort took 0.4-0.6 ms at
-    8e4 samples where its partition at the two ranks took 1.2-1.6 ms, and a partition's
-    time depends on the order of the data (benchmarks/results/notes.md).
+    one sort of each row: numpy's partition at the two ranks was slower on the fits' rows,
+    and by how much depended on their order (benchmarks/results/notes.md).
     """
     n = lum.shape[-1]
     ranks = [int(0.5 * (n - 1)), int(0.999 * (n - 1))]
