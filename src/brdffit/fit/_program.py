@@ -120,7 +120,8 @@ def _summary(config, y, r, lin, template, data, result, steps, cost, costs) -> d
 
     # fit quality per channel over samples with weight, in sr^-1 and in the metric's units
     # (from the solver's residuals: scaled, weighted, zero where the weight is)
-    f = model_values(layout.model(y, template), data)  # (C, n)
+    model = layout.model(y, template)  # the fitted model
+    f = model_values(model, data)  # (C, n)
     used = (data["weight"] > 0)[None, :]
     count = jnp.maximum(jnp.sum(used, dtype=f.dtype), 1)
     rmse = jnp.sqrt(jnp.sum(jnp.where(used, (f - data["values"]) ** 2, 0.0), 1) / count)
@@ -141,7 +142,7 @@ def _summary(config, y, r, lin, template, data, result, steps, cost, costs) -> d
     return {
         # the fit's and the data's channel means at the samples, for the checks
         "lum": jnp.stack([jnp.mean(f, 0), jnp.mean(data["values"], 0)]),
-        "albedo": energy_albedo(layout.model(y, template)),
+        "albedo": energy_albedo(model),
         # (3, p): the free coordinates' values and standard errors (sandwich, classic)
         "coords": jnp.concatenate([values[None], stderr]),
         "correlation": rho,
