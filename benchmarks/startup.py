@@ -108,19 +108,22 @@ def _probe(out: str, argv: list[str]) -> int:
     mon.register_event_duration_secs_listener(on_duration)
     mon.register_event_listener(on_event)
     mon.register_scalar_listener(on_start)
-    from brdffit import _aot
-
     stored = [0.0]  # seconds in _aot._load: reading and deserialising stored programs
-    load = _aot._load
+    try:
+        from brdffit import _aot
+    except ImportError:  # a variant from before the stored programs: nothing to time
+        _aot = None
+    if _aot is not None:
+        load = _aot._load
 
-    def timed_load(*a, **kw):
-        t = time.perf_counter()
-        try:
-            return load(*a, **kw)
-        finally:
-            stored[0] += time.perf_counter() - t
+        def timed_load(*a, **kw):
+            t = time.perf_counter()
+            try:
+                return load(*a, **kw)
+            finally:
+                stored[0] += time.perf_counter() - t
 
-    _aot._load = timed_load
+        _aot._load = timed_load
     from brdffit.cli import main
 
     try:
