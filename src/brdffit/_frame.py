@@ -30,6 +30,16 @@ def check_directions(name: str, w) -> None:
         raise ValueError(f"`{name}` must have shape (..., 3) (unit vectors), got shape {shape}.")
 
 
+def over_batch(v: ArrayLike, like: ArrayLike) -> Array:
+    """``v`` (trailing axes only: a 3-vector, or channels) as ``(1, ..., 1, *v.shape)``, with
+    a one for each batch axis of ``like`` (all but its last).
+
+    Explicit broadcasting, so that the renderer runs under ``jax_numpy_rank_promotion="raise"``.
+    """
+    v = jnp.asarray(v)
+    return jnp.reshape(v, (1,) * (jnp.ndim(like) - 1) + v.shape)
+
+
 def cos_theta(w: Float[ArrayLike, "*batch 3"]) -> Float[Array, "*batch"]:
     """``cos theta = w.z`` in the local frame."""
     return jnp.asarray(w)[..., 2]

@@ -30,7 +30,7 @@ from jax import Array
 from jax.typing import ArrayLike
 from jaxtyping import Float
 
-from .._frame import dot
+from .._frame import dot, over_batch
 from .._safe import safe_normalize
 
 __all__ = ["OrthographicCamera", "PerspectiveCamera"]
@@ -56,11 +56,8 @@ def _basis(eye, target, up, api: str):
 
 
 def _over(v: Array, like: Array) -> Array:
-    """The 3-vector ``v`` in ``like``'s dtype, shaped ``(1, ..., 1, 3)`` to broadcast over it.
-
-    Explicit, so that the renderer runs under ``jax_numpy_rank_promotion="raise"``.
-    """
-    return jnp.reshape(v.astype(like.dtype), (1,) * (like.ndim - 1) + (3,))
+    """The 3-vector ``v`` in ``like``'s dtype, shaped ``(1, ..., 1, 3)`` to broadcast over it."""
+    return over_batch(v.astype(like.dtype), like)
 
 
 class _Camera(eqx.Module):

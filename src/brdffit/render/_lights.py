@@ -24,7 +24,7 @@ from jax import Array
 from jax.typing import ArrayLike
 from jaxtyping import Float
 
-from .._frame import dot
+from .._frame import dot, over_batch
 from .._safe import safe_div, safe_normalize
 
 __all__ = ["DirectionalLight", "PointLight", "AmbientLight"]
@@ -88,11 +88,10 @@ class PointLight(eqx.Module):
     ) -> tuple[Float[Array, "*batch 3"], Float[Array, "*batch c"]]:
         """``(wi, E)`` with ``E = I / |q - p|^2`` (inverse-square falloff)."""
         p = jnp.asarray(p)
-        lead = (1,) * (p.ndim - 1)  # explicit broadcasting over the points' batch axes
-        d = jnp.reshape(self.position.astype(p.dtype), lead + (3,)) - p
+        d = over_batch(self.position.astype(p.dtype), p) - p
         e = jnp.atleast_1d(self.intensity.astype(p.dtype))
         falloff = safe_div(1.0, dot(d, d))  # 1 / |q - p|^2
-        return safe_normalize(d), jnp.reshape(e, lead + e.shape) * falloff[..., None]
+        return safe_normalize(d), over_batch(e, p) * falloff[..., None]
 
 
 class AmbientLight(eqx.Module):

@@ -40,7 +40,7 @@ import numpy as np
 from jax import Array, lax
 
 from .. import _aot
-from .._frame import dot, world_to_local
+from .._frame import dot, over_batch, world_to_local
 from .._jit import filter_jit
 from .._safe import safe_normalize, safe_sqrt
 from ._mesh import Mesh, uv_sphere
@@ -72,8 +72,7 @@ def surface_radiance(model, p: Array, n: Array, wo: Array, scene: Scene) -> Arra
         term = f * e * cos_i[..., None]
         total = term if total is None else total + term
     if scene.ambient is not None:
-        ambient = scene.ambient.radiance(total.dtype)  # (C',) against (..., C)
-        total = total + ambient.reshape((1,) * (total.ndim - 1) + ambient.shape)
+        total = total + over_batch(scene.ambient.radiance(total.dtype), total)
     return total
 
 
